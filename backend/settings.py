@@ -1,0 +1,66 @@
+"""The platform's one settings object: every ``REHAB_*`` environment variable is read here.
+
+The backend, the control runtime, the device nodes and the launcher all build ``Settings()``; nothing else
+reads the environment for configuration.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_SECRET = "change-me-development-only"
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="REHAB_", extra="ignore")
+
+    environment: Literal["development", "test", "production"] = "development"
+    data_dir: Path = Path("var")  # database file, spools, logs
+    database_url: str = ""  # default: sqlite file in data_dir
+    http_host: str = "127.0.0.1"
+    http_port: int = 8000
+    secret_key: str = DEFAULT_SECRET  # signs access tokens
+    access_token_minutes: int = 480
+    demo_password: str = ""  # demo clinic password; generated and printed when empty
+    cors_origins: list[str] = []
+
+    zenoh_listen: str = "tcp/127.0.0.1:7447"  # the backend's session listens here (embedded default)
+    zenoh_connect: str = "tcp/127.0.0.1:7447"  # runtimes and device nodes connect here
+    zenoh_mode: Literal["peer", "client"] = "peer"
+
+    viewer_port: int = 8081  # viser listens on 127.0.0.1 only; the backend proxies it
+    runtime_timeout_s: float = 3.0  # how long the backend waits for a runtime's answer
+    device_ids: str = "pvsed-1"  # devices the launcher starts simulators and runtimes for
+    frontend_dist: Path = Path("frontend/dist")
+
+    @model_validator(mode="after")
+    def _refuse_default_secret(self) -> "Settings":
+        if self.environment == "production" and self.secret_key == DEFAULT_SECRET:
+            raise ValueError("REHAB_SECRET_KEY is left at its development default; set a long random secret")
+        return self
+
+    @property
+    def sqlalchemy_url(self) -> str:
+        """The database URL for SQLAlchemy (psycopg 3 driver for PostgreSQL)."""
+        url = self.database_url or f"sqlite:///{(self.data_dir / 'rehab.db').as_posix()}"
+        if url.startswith("postgresql://"):
+            url = "postgresql+psycopg://" + url.removeprefix("postgresql://")
+        return url
+
+    @property
+    def spool_dir(self) -> Path:
+        return self.data_dir / "spool"
+
+    @property
+    def log_dir(self) -> Path:
+        return self.data_dir / "logs"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,277 @@
+"""Typed messages of the bus contract (protocol version 1).
+
+Each message is a frozen msgspec Struct encoded as MessagePack with a ``type`` tag and a
+``protocol_version`` field. SI units throughout (s, rad, rad/s, N·m, N·m/rad, N, m); sEMG in mV.
+Decoding validates types and the invariants in ``__post_init__`` (equal lengths, finite numbers where a
+device would act on them), so a malformed message never reaches a control loop.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import msgspec
+
+PROTOCOL_VERSION = 1
+
+DeviceStatus = Literal["inactive", "active", "protective_stop", "estop"]
+"""inactive: powered, compliant, no commands expected; active: commands applied, watchdog armed;
+protective_stop: latched by the watchdog, a fault or a runtime request (no assistive torque, minimum
+stiffness) until an explicit ``reset``; estop: latched by the E-stop input until ``reset``."""
+
+SessionState = Literal["idle", "running", "paused", "stopped", "faulted"]
+AssistanceMode = Literal["patient_in_charge", "cooperation", "robot_in_charge"]
+ForcedMode = Literal["auto", "patient_in_charge", "cooperation", "robot_in_charge"]
+
+
+def _finite(name: str, values: list[float]) -> None:
+    for value in values:
+        if not math.isfinite(value):
+            raise ValueError(f"{name} holds a non-finite value")
+
+
+def _same_length(dof: int, **fields: list[float]) -> None:
+    for name, values in fields.items():
+        if len(values) != dof:
+            raise ValueError(f"{name} has {len(values)} values, expected {dof}")
+
+
+class Message(msgspec.Struct, frozen=True, tag_field="type", kw_only=True):
+    protocol_version: int = PROTOCOL_VERSION
+
+    def __post_init__(self) -> None:
+        if self.protocol_version != PROTOCOL_VERSION:
+            raise ValueError(f"protocol_version {self.protocol_version} is not supported (this node speaks {PROTOCOL_VERSION})")
+
+
+# --- device → runtime -------------------------------------------------------------------------------
+
+
+class DeviceInfo(Message, frozen=True, kw_only=True, tag="device_info"):
+    """Answer to the ``info`` query: what the device is and the limits it enforces."""
+
+    device_id: str
+    kind: str  # "pvsed", "end_effector", "cable_arm", "mock", or an adapter's own kind
+    dof: int
+    joint_names: list[str]
+    rate_hz: float  # state publication rate = the control rate the device expects commands at
+    physics_rate_hz: float  # internal rate (simulators) or hardware loop rate
+    watchdog_periods: int = 20  # commands missing this many control periods → protective stop
+    joint_min: list[float]  # rad
+    joint_max: list[float]  # rad
+    velocity_max: list[float]  # rad/s
+    torque_max: list[float]  # N·m, motor torque command limit (absolute)
+    stiffness_min: list[float] = []  # N·m/rad, empty when the device has no variable stiffness
+    stiffness_max: list[float] = []  # N·m/rad
+    emg_channels: list[str] = []
+    emg_rate_hz: float = 0.0
+    command_interfaces: list[str] = []  # e.g. ["motor_torque", "stiffness"]
+    model: dict[str, float] = {}  # nominal plant parameters for model-based control (SI)
+    description: str = ""
+    extra: dict[str, Any] = {}  # simulator facts (virtual patient, impairment), vendor data
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.dof < 1:
+            raise ValueError("dof must be at least 1")
+        _same_length(self.dof, joint_names=self.joint_names, joint_min=self.joint_min, joint_max=self.joint_max,
+                     velocity_max=self.velocity_max, torque_max=self.torque_max)
+        if self.rate_hz <= 0 or self.physics_rate_hz <= 0:
+            raise ValueError("rates must be positive")
+
+
+class DeviceState(Message, frozen=True, kw_only=True, tag="device_state"):
+    """One device sample, published at ``rate_hz``. ``seq`` increases by one per sample."""
+
+    device_id: str
+    seq: int
+    t: float  # device clock, s
+    status: DeviceStatus
+    q: list[float]  # joint (output link) angles, rad
+    qd: list[float]  # joint velocities, rad/s
+    motor_q: list[float] = []  # main motor / frame angle at joint side (PVSED θ_1), rad
+    motor_qd: list[float] = []  # rad/s
+    stiffness: list[float] = []  # actual joint stiffness (PVSED K(θ_2)), N·m/rad
+    stiffness_actuator: list[float] = []  # stiffness actuator position (PVSED θ_2), rad
+    interaction: list[float] = []  # measured interaction torque (N·m) or force (N)
+    last_command_seq: int = -1  # seq of the latest command applied, -1 before the first
+    missed_periods: int = 0  # control periods since that command arrived
+    reason: str = ""  # why the device is stopped, when it is
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        dof = len(self.q)
+        _same_length(dof, qd=self.qd)
+        _finite("q", self.q)
+        _finite("qd", self.qd)
+        if not math.isfinite(self.t):
+            raise ValueError("t is not finite")
+
+
+class EmgBlock(Message, frozen=True, kw_only=True, tag="emg_block"):
+    """A block of raw sEMG. ``samples[c][k]`` is channel c at time ``t0 + k / rate_hz`` (mV)."""
+
+    device_id: str
+    seq: int
+    t0: float  # device clock of the first sample, s
+    rate_hz: float
+    channels: list[str]
+    samples: list[list[float]]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.samples) != len(self.channels):
+            raise ValueError(f"{len(self.samples)} sample rows for {len(self.channels)} channels")
+        lengths = {len(row) for row in self.samples}
+        if len(lengths) > 1:
+            raise ValueError("sample rows differ in length")
+        if self.rate_hz <= 0:
+            raise ValueError("rate_hz must be positive")
+
+
+class ReferenceState(Message, frozen=True, kw_only=True, tag="reference_state"):
+    """The healthy arm's sensors for bilateral (mirror) training, at the device rate."""
+
+    device_id: str
+    seq: int
+    t: float  # device clock, s
+    q: list[float]  # rad
+    qd: list[float]  # rad/s
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _same_length(len(self.q), qd=self.qd)
+        _finite("q", self.q)
+        _finite("qd", self.qd)
+
+
+# --- runtime → device -------------------------------------------------------------------------------
+
+
+class Command(Message, frozen=True, kw_only=True, tag="command"):
+    """Set-points for one control period. The device holds the latest until the next one arrives."""
+
+    device_id: str
+    seq: int
+    state_seq: int  # the DeviceState.seq this command answers
+    motor_torque: list[float] = []  # N·m
+    stiffness: list[float] = []  # N·m/rad set-point of a variable-stiffness actuator
+    position: list[float] = []  # rad, for position-controlled devices
+    protective_stop: bool = False  # ask the device to enter its protective stop now
+    session_id: str = ""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _finite("motor_torque", self.motor_torque)
+        _finite("stiffness", self.stiffness)
+        _finite("position", self.position)
+
+
+class DeviceControlRequest(Message, frozen=True, kw_only=True, tag="device_control"):
+    """Lifecycle query to a device node. ``activate`` arms the watchdog; ``reset`` leaves a latched stop."""
+
+    op: Literal["activate", "deactivate", "reset", "estop", "protective_stop"]
+    reason: str = ""
+
+
+class DeviceControlReply(Message, frozen=True, kw_only=True, tag="device_control_reply"):
+    ok: bool
+    op: str
+    status: str  # the device status after the request
+    error: str = ""
+
+
+class InfoRequest(Message, frozen=True, kw_only=True, tag="info_request"):
+    pass
+
+
+# --- backend ↔ runtime --------------------------------------------------------------------------------
+
+RuntimeOp = Literal["start", "pause", "resume", "stop", "set_mode", "set_params", "estop", "reset", "status"]
+
+
+class RuntimeRequest(Message, frozen=True, kw_only=True, tag="runtime_request"):
+    """Control query to a runtime. ``start`` carries the session, controller, parameters and patient."""
+
+    op: RuntimeOp
+    session_id: str = ""
+    controller: str = ""
+    params: dict[str, Any] = {}
+    patient: dict[str, Any] = {}  # anthropometrics and limits: mass_kg, forearm_length_m, rom_min/max (rad)
+    mode: ForcedMode | None = None
+    reason: str = ""
+
+
+class RuntimeStatus(msgspec.Struct, frozen=True, kw_only=True):
+    device_id: str
+    state: SessionState
+    session_id: str = ""
+    controller: str = ""
+    params: dict[str, Any] = {}
+    forced_mode: ForcedMode = "auto"
+    mode: str = ""  # the current assistance mode
+    device_status: str = ""  # the device's last reported status, "" when unknown
+    device_online: bool = False
+    telemetry_seq: int = -1  # last telemetry batch seq published
+    fault: str = ""
+
+
+class RuntimeReply(Message, frozen=True, kw_only=True, tag="runtime_reply"):
+    """Ack (``ok``) or refusal with ``code`` (e.g. "busy", "not_running", "invalid_params",
+    "device_offline", "device_stopped", "bad_request") and a human ``error``."""
+
+    ok: bool
+    op: str
+    status: RuntimeStatus
+    error: str = ""
+    code: str = ""
+
+
+# --- runtime → backend --------------------------------------------------------------------------------
+
+
+class TelemetryBatch(Message, frozen=True, kw_only=True, tag="telemetry_batch"):
+    """Every control tick of ~20 ms. ``seq`` counts batches of one session from 0 with no gaps; the
+    columns are those of ``devices.protocol.columns`` for the controller (NaN where not defined)."""
+
+    session_id: str
+    seq: int
+    t: list[float]  # device clock, s
+    series: dict[str, list[float]]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        n = len(self.t)
+        for name, values in self.series.items():
+            if len(values) != n:
+                raise ValueError(f"series {name!r} has {len(values)} samples for {n} times")
+
+
+EventKind = Literal[
+    "started", "paused", "resumed", "stopped", "faulted", "mode_changed", "forced_mode", "params_changed",
+    "safety_stop", "watchdog", "estop", "device_lost", "device_found", "info",
+]
+
+
+class SessionEvent(Message, frozen=True, kw_only=True, tag="session_event"):
+    session_id: str
+    seq: int  # counts events of one session from 0
+    t: float  # device clock, s (NaN before the first state)
+    wall_time: float  # unix time, s
+    kind: EventKind
+    message: str
+    data: dict[str, Any] = {}
+
+
+class SpoolRequest(Message, frozen=True, kw_only=True, tag="spool_request"):
+    session_id: str
+    from_seq: int = 0
+    max_batches: int = 500
+
+
+class SpoolReply(Message, frozen=True, kw_only=True, tag="spool_reply"):
+    session_id: str
+    batches: list[TelemetryBatch]
+    last_seq: int  # newest seq in the spool, -1 when empty
+    error: str = ""
