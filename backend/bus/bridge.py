@@ -1,0 +1,178 @@
+"""The backend's Zenoh session.
+
+It listens on ``REHAB_ZENOH_LISTEN`` (runtimes and device nodes connect to it in the embedded default),
+follows device and runtime liveliness, keeps each device's info and latest state, forwards control
+queries to runtimes, and hands every telemetry batch and session event to its sinks (the recorder and
+the live hub). Zenoh callbacks only decode and hand over; nothing here blocks the network threads.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import zenoh
+
+from devices.protocol import (
+    DeviceInfo,
+    DeviceState,
+    DropCounter,
+    InfoRequest,
+    RuntimeReply,
+    RuntimeRequest,
+    SessionEvent,
+    SpoolReply,
+    SpoolRequest,
+    TelemetryBatch,
+    decode,
+    encode,
+    keys,
+)
+from devices.protocol.bus import open_session
+
+log = logging.getLogger(__name__)
+
+
+class RuntimeUnavailable(Exception):
+    """The runtime did not answer in time (HTTP 504)."""
+
+
+@dataclass
+class DeviceEntry:
+    device_id: str
+    online: bool = False
+    info: DeviceInfo | None = None
+    runtime_online: bool = False
+    last_seen: float = field(default_factory=time.time)
+    _state_payload: bytes | None = None
+
+    @property
+    def state(self) -> DeviceState | None:
+        if self._state_payload is None:
+            return None
+        try:
+            return decode(keys.device_state(self.device_id), self._state_payload)
+        except ValueError:
+            return None
+
+    @property
+    def status(self) -> str:
+        if not self.online:
+            return "offline"
+        state = self.state
+        return state.status if state is not None else "unknown"
+
+
+class BusBridge:
+    def __init__(self, listen: str, connect: str = "", mode: str = "peer",
+                 on_telemetry: Callable[[TelemetryBatch], None] | None = None,
+                 on_event: Callable[[SessionEvent], None] | None = None):
+        self.drops = DropCounter("backend bus")
+        self.devices: dict[str, DeviceEntry] = {}
+        self._lock = threading.Lock()
+        self._telemetry_sinks = [on_telemetry] if on_telemetry else []
+        self._event_sinks = [on_event] if on_event else []
+        self.z = open_session(mode=mode, listen=listen, connect=connect)
+        self._handles = [
+            self.z.liveliness().declare_subscriber(keys.ALL_DEVICES_ALIVE, self._on_device_alive, history=True),
+            self.z.liveliness().declare_subscriber(keys.ALL_RUNTIMES_ALIVE, self._on_runtime_alive, history=True),
+            self.z.declare_subscriber(f"{keys.PREFIX}/device/*/state", self._on_state),
+            self.z.declare_subscriber(keys.ALL_SESSION_TELEMETRY, self._on_telemetry),
+            self.z.declare_subscriber(keys.ALL_SESSION_EVENTS, self._on_event),
+        ]
+
+    def add_telemetry_sink(self, sink: Callable[[TelemetryBatch], None]) -> None:
+        self._telemetry_sinks.append(sink)
+
+    def add_event_sink(self, sink: Callable[[SessionEvent], None]) -> None:
+        self._event_sinks.append(sink)
+
+    def close(self) -> None:
+        for handle in self._handles:
+            handle.undeclare()
+        self.z.close()
+
+    # --- callbacks ---------------------------------------------------------------------------------
+
+    def _entry(self, device_id: str) -> DeviceEntry:
+        with self._lock:
+            if device_id not in self.devices:
+                self.devices[device_id] = DeviceEntry(device_id)
+            return self.devices[device_id]
+
+    def _on_device_alive(self, sample: zenoh.Sample) -> None:
+        try:
+            _, device_id, _ = keys.parse(str(sample.key_expr))
+        except ValueError:
+            return
+        entry = self._entry(device_id)
+        entry.online = sample.kind == zenoh.SampleKind.PUT
+        entry.last_seen = time.time()
+        if entry.online:
+            entry.info = None  # fetched again on demand: a restarted node may be another device
+        log.info("device %s %s", device_id, "online" if entry.online else "offline")
+
+    def _on_runtime_alive(self, sample: zenoh.Sample) -> None:
+        try:
+            _, device_id, _ = keys.parse(str(sample.key_expr))
+        except ValueError:
+            return
+        self._entry(device_id).runtime_online = sample.kind == zenoh.SampleKind.PUT
+
+    def _on_state(self, sample: zenoh.Sample) -> None:
+        try:
+            _, device_id, _ = keys.parse(str(sample.key_expr))
+        except ValueError:
+            self.drops.record("foreign_key", str(sample.key_expr))
+            return
+        entry = self.devices.get(device_id)
+        if entry is not None:
+            entry._state_payload = sample.payload.to_bytes()  # decoded lazily: 500 Hz is cheap to keep
+
+    def _on_telemetry(self, sample: zenoh.Sample) -> None:
+        batch = self.drops.decode(str(sample.key_expr), sample.payload.to_bytes(), TelemetryBatch)
+        if batch is not None:
+            for sink in self._telemetry_sinks:
+                sink(batch)
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        event = self.drops.decode(str(sample.key_expr), sample.payload.to_bytes(), SessionEvent)
+        if event is not None:
+            for sink in self._event_sinks:
+                sink(event)
+
+    # --- queries (blocking: call from a worker thread) -----------------------------------------------
+
+    def device_info(self, device_id: str, timeout: float = 2.0) -> DeviceInfo | None:
+        entry = self._entry(device_id)
+        if entry.info is not None:
+            return entry.info
+        key = keys.device_info(device_id)
+        for reply in self.z.get(key, payload=encode(InfoRequest()), timeout=timeout):
+            if reply.ok is not None:
+                info = self.drops.decode(key, reply.ok.payload.to_bytes(), DeviceInfo)
+                if info is not None:
+                    entry.info = info
+                    return info
+        return None
+
+    def runtime_request(self, device_id: str, request: RuntimeRequest, timeout: float) -> RuntimeReply:
+        key = keys.runtime_control(device_id)
+        for reply in self.z.get(key, payload=encode(request), timeout=timeout):
+            if reply.ok is not None:
+                answer = self.drops.decode(key, reply.ok.payload.to_bytes(), RuntimeReply)
+                if answer is not None:
+                    return answer
+        raise RuntimeUnavailable(f"the runtime of device {device_id} did not answer within {timeout:.0f} s; "
+                                 f"check that its control runtime process is running")
+
+    def fetch_spool(self, session_id: str, from_seq: int, timeout: float = 3.0) -> SpoolReply | None:
+        key = keys.session_spool(session_id)
+        for reply in self.z.get(key, payload=encode(SpoolRequest(session_id=session_id, from_seq=from_seq)),
+                                timeout=timeout):
+            if reply.ok is not None:
+                return self.drops.decode(key, reply.ok.payload.to_bytes(), SpoolReply)
+        return None

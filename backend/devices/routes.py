@@ -1,0 +1,49 @@
+"""``/api/v1/devices``: the devices present on the bus (Zenoh liveliness), with their info and status."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+import msgspec
+from fastapi import APIRouter, HTTPException, Request
+from pydantic import BaseModel
+
+from backend.deps import CurrentUser
+
+router = APIRouter(prefix="/devices", tags=["devices"])
+
+
+class DevicePublic(BaseModel):
+    device_id: str
+    kind: str
+    online: bool
+    status: str  # offline, unknown, inactive, active, protective_stop, estop
+    runtime_online: bool
+    info: dict[str, Any] | None
+
+
+def _public(entry) -> DevicePublic:
+    info = msgspec.to_builtins(entry.info) if entry.info is not None else None
+    return DevicePublic(device_id=entry.device_id, kind=entry.info.kind if entry.info else "", online=entry.online,
+                        status=entry.status, runtime_online=entry.runtime_online, info=info)
+
+
+@router.get("", response_model=list[DevicePublic])
+async def list_devices(request: Request, _user: CurrentUser) -> list[DevicePublic]:
+    bridge = request.app.state.bus
+    entries = sorted(bridge.devices.values(), key=lambda e: e.device_id)
+    missing = [e.device_id for e in entries if e.online and e.info is None]
+    await asyncio.gather(*(asyncio.to_thread(bridge.device_info, device_id, 1.0) for device_id in missing))
+    return [_public(e) for e in entries]
+
+
+@router.get("/{device_id}", response_model=DevicePublic)
+async def get_device(device_id: str, request: Request, _user: CurrentUser) -> DevicePublic:
+    bridge = request.app.state.bus
+    entry = bridge.devices.get(device_id)
+    if entry is None:
+        raise HTTPException(404, f"Device {device_id} is not known: no device node with that id has joined the bus")
+    if entry.online and entry.info is None:
+        await asyncio.to_thread(bridge.device_info, device_id, 1.0)
+    return _public(entry)

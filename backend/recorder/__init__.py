@@ -1,0 +1,1 @@
+"""Telemetry recording: chunk format and the recorder thread."""

@@ -1,0 +1,219 @@
+"""The recorder: every telemetry batch and session event into the database, nothing lost, nothing twice.
+
+Zenoh callbacks hand batches and events to ``submit_*``; one writer thread groups each session's
+batches into chunks of about a second (``CHUNK_BATCHES``) and inserts them. Chunks are idempotent on
+(session, seq): a batch already stored (re-sent, or fetched again from the runtime's spool) is skipped.
+When a session ends, missing sequence numbers are fetched from the runtime's spool.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
+
+from backend.db.base import utcnow
+from backend.db.models import SessionEvent as EventRow
+from backend.db.models import TelemetryChunk, TherapySession
+from backend.recorder.chunks import encode_chunk
+from devices.protocol import SessionEvent, SpoolReply, TelemetryBatch
+
+log = logging.getLogger(__name__)
+
+CHUNK_BATCHES = 50  # ~1 s at 50 batches/s
+FLUSH_AFTER_S = 1.0  # a partial chunk is written once its oldest batch waited this long
+END_KINDS = {"stopped": "stopped", "faulted": "faulted"}
+
+
+@dataclass
+class _Pending:
+    batches: list[TelemetryBatch] = field(default_factory=list)
+    since: float = 0.0
+    stored: set[int] | None = None  # batch seqs already in the database (loaded on first use)
+
+
+class Recorder:
+    def __init__(self, sessions: sessionmaker[Session],
+                 fetch_spool: Callable[[str, int], SpoolReply | None] | None = None):
+        self.sessions = sessions
+        self.fetch_spool = fetch_spool
+        self.inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.pending: dict[int, _Pending] = {}
+        self.dropped_unknown_session = 0
+        self._stop = threading.Event()
+        self._idle = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self._flush_all()
+
+    def submit_batch(self, batch: TelemetryBatch) -> None:
+        self._idle.clear()
+        self.inbox.put(batch)
+
+    def submit_event(self, event: SessionEvent) -> None:
+        self._idle.clear()
+        self.inbox.put(event)
+
+    def wait_idle(self, timeout: float = 5.0) -> bool:
+        """Block until everything submitted so far is written (tests, shutdown)."""
+        self.inbox.put(None)
+        return self._idle.wait(timeout)
+
+    # --- writer thread -----------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                item = self.inbox.get(timeout=0.2)
+            except queue.Empty:
+                item = False
+            try:
+                if isinstance(item, TelemetryBatch):
+                    self._add(item)
+                elif isinstance(item, SessionEvent):
+                    self._store_event(item)
+                self._flush_due(force=item is None)
+            except Exception:
+                log.exception("recorder error (will retry on the next batch)")
+            if item is None:
+                self._idle.set()
+
+    def _session_pk(self, bus_id: str) -> int | None:
+        try:
+            return int(bus_id)
+        except ValueError:
+            self.dropped_unknown_session += 1
+            return None
+
+    def _add(self, batch: TelemetryBatch) -> None:
+        pk = self._session_pk(batch.session_id)
+        if pk is None:
+            return
+        pending = self.pending.setdefault(pk, _Pending())
+        if not pending.batches:
+            pending.since = time.monotonic()
+        pending.batches.append(batch)
+        if len(pending.batches) >= CHUNK_BATCHES:
+            self._write(pk, pending)
+
+    def _flush_due(self, force: bool = False) -> None:
+        now = time.monotonic()
+        for pk, pending in list(self.pending.items()):
+            if pending.batches and (force or now - pending.since >= FLUSH_AFTER_S):
+                self._write(pk, pending)
+
+    def _flush_all(self) -> None:
+        for pk, pending in list(self.pending.items()):
+            if pending.batches:
+                self._write(pk, pending)
+
+    def _write(self, pk: int, pending: _Pending) -> None:
+        batches, pending.batches = pending.batches, []
+        with self.sessions() as db:
+            if db.get(TherapySession, pk) is None:
+                self.dropped_unknown_session += 1
+                return
+            if pending.stored is None:
+                pending.stored = _stored_seqs(db, pk)
+            fresh: dict[int, TelemetryBatch] = {}
+            for batch in batches:
+                if batch.seq not in pending.stored:
+                    fresh[batch.seq] = batch
+            if fresh:
+                self._insert_runs(db, pk, [fresh[s] for s in sorted(fresh)])
+                pending.stored.update(fresh)
+            db.commit()
+
+    def _insert_runs(self, db: Session, pk: int, batches: list[TelemetryBatch]) -> None:
+        """Insert consecutive runs of batches as chunks (a chunk never spans a gap in seq)."""
+        run: list[TelemetryBatch] = []
+        for batch in batches:
+            if run and batch.seq != run[-1].seq + 1:
+                self._insert_chunk(db, pk, run)
+                run = []
+            run.append(batch)
+        if run:
+            self._insert_chunk(db, pk, run)
+
+    def _insert_chunk(self, db: Session, pk: int, run: list[TelemetryBatch]) -> None:
+        columns = list(run[0].series)
+        data, t = encode_chunk(run, columns)
+        if t.size == 0:
+            return
+        chunk = TelemetryChunk(session_id=pk, seq=run[0].seq, last_seq=run[-1].seq, t0=float(t[0]),
+                               t1=float(t[-1]), n_samples=int(t.size), columns=columns, data=data)
+        try:
+            with db.begin_nested():
+                db.add(chunk)
+        except IntegrityError:
+            log.info("chunk %s/%s already stored", pk, run[0].seq)
+            return
+        session = db.get(TherapySession, pk)
+        session.sample_count = (session.sample_count or 0) + int(t.size)
+        session.last_seq = max(session.last_seq, run[-1].seq)
+
+    def _store_event(self, event: SessionEvent) -> None:
+        pk = self._session_pk(event.session_id)
+        if pk is None:
+            return
+        end_state = END_KINDS.get(event.kind)
+        if end_state:  # the session's last batches must be in before it is marked ended
+            pending = self.pending.get(pk)
+            if pending and pending.batches:
+                self._write(pk, pending)
+            self._fill_gaps(pk, event)
+        with self.sessions() as db:
+            session = db.get(TherapySession, pk)
+            if session is None:
+                self.dropped_unknown_session += 1
+                return
+            exists = db.scalar(select(EventRow.id).where(EventRow.session_id == pk, EventRow.seq == event.seq))
+            if exists is None:
+                db.add(EventRow(session_id=pk, seq=event.seq, t=event.t, wall_time=event.wall_time,
+                                kind=event.kind, message=event.message, data=dict(event.data)))
+            if end_state and session.status not in ("stopped", "faulted"):
+                session.status = end_state
+                session.stopped_at = utcnow()
+                if end_state == "faulted":
+                    session.fault_reason = event.message
+            db.commit()
+
+    def _fill_gaps(self, pk: int, event: SessionEvent) -> None:
+        last_seq = int(event.data.get("last_seq", -1))
+        if last_seq < 0 or self.fetch_spool is None:
+            return
+        with self.sessions() as db:
+            stored = _stored_seqs(db, pk)
+        missing = [seq for seq in range(last_seq + 1) if seq not in stored]
+        if not missing:
+            return
+        log.info("session %s: %d batches missing, fetching from the runtime's spool", pk, len(missing))
+        from_seq = missing[0]
+        while from_seq <= last_seq:
+            reply = self.fetch_spool(str(pk), from_seq)
+            if reply is None or not reply.batches:
+                log.warning("session %s: spool gave nothing from seq %d", pk, from_seq)
+                return
+            pending = self.pending.setdefault(pk, _Pending())
+            pending.stored = None
+            pending.batches = [b for b in reply.batches if b.seq in set(missing)]
+            self._write(pk, pending)
+            from_seq = reply.batches[-1].seq + 1
+
+
+def _stored_seqs(db: Session, pk: int) -> set[int]:
+    rows = db.execute(select(TelemetryChunk.seq, TelemetryChunk.last_seq).where(TelemetryChunk.session_id == pk))
+    return {seq for first, last in rows for seq in range(first, last + 1)}

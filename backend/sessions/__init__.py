@@ -1,0 +1,1 @@
+"""Therapy sessions: start/stop through the runtime, recorded telemetry and events, live stream."""

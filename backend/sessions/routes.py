@@ -1,0 +1,145 @@
+"""``/api/v1/sessions``: start, list, read, stop; recorded telemetry and events; the live WebSocket."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Query, Request, WebSocket, status
+from sqlalchemy import select
+from starlette.websockets import WebSocketDisconnect
+
+from backend.auth.service import AuthError, user_from_token
+from backend.db.models import SessionEvent, TherapySession
+from backend.deps import CurrentUser, DbSession, SettingsDep, require_roles
+from backend.sessions import service, telemetry
+from backend.sessions.schemas import (
+    EventPublic,
+    SessionCreate,
+    SessionList,
+    SessionPublic,
+    Telemetry,
+    ViewerLink,
+)
+from backend.sessions.service import SessionError
+from backend.viewer.routes import create_ticket, viewer_url
+
+router = APIRouter(prefix="/sessions", tags=["sessions"])
+_RUNNERS = require_roles("admin", "clinician", "therapist")
+
+
+def _raise(exc: SessionError) -> None:
+    raise HTTPException(exc.status_code, exc.detail) from None
+
+
+@router.post("", response_model=SessionPublic, status_code=status.HTTP_201_CREATED,
+             responses={404: {"description": "Unknown patient or device"},
+                        409: {"description": "Device offline or busy"}, 504: {"description": "Runtime silent"}})
+async def create_session(body: SessionCreate, request: Request, db: DbSession, user: CurrentUser,
+                         settings: SettingsDep) -> SessionPublic:
+    _RUNNERS(user)
+    try:
+        session = await service.start(db, request.app.state.bus, user, body, settings.runtime_timeout_s)
+    except SessionError as exc:
+        _raise(exc)
+    return service.public(session)
+
+
+@router.get("", response_model=SessionList)
+def list_sessions(db: DbSession, _user: CurrentUser, patient_id: int | None = None, status: str | None = None,
+                  offset: Annotated[int, Query(ge=0)] = 0,
+                  limit: Annotated[int, Query(ge=1, le=500)] = 50) -> SessionList:
+    rows, total = service.list_sessions(db, patient_id, status, offset, limit)
+    return SessionList(items=[service.public(s) for s in rows], total=total)
+
+
+def _get(db, session_id: int) -> TherapySession:
+    try:
+        return service.get_or_404(db, session_id)
+    except SessionError as exc:
+        _raise(exc)
+
+
+@router.get("/{session_id}", response_model=SessionPublic)
+def get_session(session_id: int, db: DbSession, _user: CurrentUser) -> SessionPublic:
+    return service.public(_get(db, session_id))
+
+
+@router.post("/{session_id}/stop", response_model=SessionPublic)
+async def stop_session(session_id: int, request: Request, db: DbSession, user: CurrentUser,
+                       settings: SettingsDep) -> SessionPublic:
+    _RUNNERS(user)
+    session = _get(db, session_id)
+    try:
+        session = await service.stop(db, request.app.state.bus, user, session, settings.runtime_timeout_s)
+    except SessionError as exc:
+        _raise(exc)
+    return service.public(session)
+
+
+@router.get("/{session_id}/telemetry", response_model=Telemetry)
+def get_telemetry(session_id: int, db: DbSession, _user: CurrentUser, start: float | None = None,
+                  end: float | None = None,
+                  max_points: Annotated[int, Query(ge=2, le=200_000)] = 5000) -> Telemetry:
+    _get(db, session_id)
+    t, series = telemetry.load(db, session_id, start, end)
+    t, series, decimated = telemetry.minmax_decimate(t, series, max_points)
+    t_list, series_lists = telemetry.as_json_lists(t, series)
+    return Telemetry(t=t_list, series=series_lists, decimated=decimated)
+
+
+@router.get("/{session_id}/events", response_model=list[EventPublic])
+def get_events(session_id: int, db: DbSession, _user: CurrentUser) -> list[EventPublic]:
+    _get(db, session_id)
+    rows = db.scalars(select(SessionEvent).where(SessionEvent.session_id == session_id).order_by(SessionEvent.seq))
+    return [EventPublic.model_validate(row) for row in rows]
+
+
+@router.get("/{session_id}/viewer", response_model=ViewerLink)
+def get_viewer(session_id: int, request: Request, db: DbSession, user: CurrentUser,
+               settings: SettingsDep) -> ViewerLink:
+    _get(db, session_id)
+    return ViewerLink(url=viewer_url(request, create_ticket(settings.secret_key, user.id, session_id)))
+
+
+@router.websocket("/{session_id}/live")
+async def live(websocket: WebSocket, session_id: int, token: str = "") -> None:
+    """Telemetry batches, events and status of one session as JSON text messages (see docs/bus-protocol.md)."""
+    with websocket.app.state.sessionmaker() as db:
+        try:
+            user_from_token(db, token)
+        except AuthError as exc:
+            await websocket.close(code=4401, reason=exc.detail)
+            return
+        session = db.get(TherapySession, session_id)
+        if session is None:
+            await websocket.close(code=4404, reason=f"Session {session_id} not found")
+            return
+        current = session.status
+    hub = websocket.app.state.live
+    await websocket.accept()
+    queue = hub.subscribe(str(session_id))
+    try:
+        await websocket.send_json({"type": "status", "status": current})
+
+        async def forward() -> None:
+            while True:
+                await websocket.send_text((await queue.get()).decode())
+
+        async def drain() -> None:  # notices the browser leaving
+            while (await websocket.receive())["type"] != "websocket.disconnect":
+                pass
+
+        tasks = [asyncio.create_task(forward()), asyncio.create_task(drain())]
+        try:
+            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for task in tasks:
+                task.cancel()
+    except WebSocketDisconnect:
+        pass
+    finally:
+        hub.unsubscribe(str(session_id), queue)
+        with contextlib.suppress(Exception):
+            await websocket.close()

@@ -1,0 +1,60 @@
+"""REST schemas of therapy sessions (the one place that defines them)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class SessionCreate(BaseModel):
+    patient_id: int
+    device_id: str = Field(min_length=1, max_length=64)
+    controller: str = Field(min_length=1, max_length=64)
+    params: dict[str, Any] = Field(default_factory=dict)
+
+
+class SessionPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    patient_id: int
+    patient_code: str
+    device_id: str
+    controller: str
+    params: dict[str, Any]
+    status: str
+    created_at: datetime
+    started_at: datetime | None
+    stopped_at: datetime | None
+    sample_count: int
+    fault_reason: str
+
+
+class SessionList(BaseModel):
+    items: list[SessionPublic]
+    total: int
+
+
+class Telemetry(BaseModel):
+    """Recorded samples: ``t`` in s (device clock) and one list per recording column (SI; null = no value)."""
+
+    t: list[float]
+    series: dict[str, list[float | None]]
+    decimated: bool = False
+
+
+class EventPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    seq: int
+    t: float | None
+    wall_time: float
+    kind: str
+    message: str
+    data: dict[str, Any]
+
+
+class ViewerLink(BaseModel):
+    url: str

@@ -1,0 +1,154 @@
+"""Starting, stopping and reading therapy sessions; every request to a runtime goes through the bus bridge.
+
+Errors are ``SessionError``s carrying the HTTP status and a message that says what to do next; the
+routes only translate them. Parameters are validated here against the controller registry's schema
+(the runtime validates them again against the device's limits).
+"""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.audit.service import record
+from backend.bus import BusBridge, RuntimeUnavailable
+from backend.db.base import utcnow
+from backend.db.models import Patient, TherapySession, User
+from backend.patients.service import get_patient_or_404
+from backend.sessions.schemas import SessionCreate, SessionPublic
+from controllers.registry import REGISTRY, ParameterError
+from devices.protocol import RuntimeReply, RuntimeRequest
+
+# runtime refusal code → HTTP status
+_STATUS_OF_CODE = {"invalid_params": 422, "bad_request": 422, "busy": 409, "device_stopped": 409,
+                   "device_offline": 409, "not_running": 409, "wrong_session": 409, "device_refused": 409}
+LIVE_STATUSES = ("starting", "running", "paused")
+
+
+class SessionError(Exception):
+    def __init__(self, status_code: int, detail: Any):
+        super().__init__(str(detail))
+        self.status_code = status_code
+        self.detail = detail
+
+
+def public(session: TherapySession) -> SessionPublic:
+    return SessionPublic(
+        id=session.id, patient_id=session.patient_id, patient_code=session.patient.code,
+        device_id=session.device_id, controller=session.controller, params=session.params, status=session.status,
+        created_at=session.created_at, started_at=session.started_at, stopped_at=session.stopped_at,
+        sample_count=session.sample_count, fault_reason=session.fault_reason,
+    )
+
+
+def get_or_404(db: Session, session_id: int) -> TherapySession:
+    session = db.get(TherapySession, session_id)
+    if session is None:
+        raise SessionError(404, f"Session {session_id} not found")
+    return session
+
+
+def patient_profile(patient: Patient) -> dict[str, Any]:
+    """What the runtime needs of the patient (SI)."""
+    return {"code": patient.code, "mass_kg": patient.mass_kg, "height_m": patient.height_m,
+            "forearm_length_m": patient.forearm_length_m, "affected_side": patient.affected_side,
+            "rom_min_rad": patient.rom_min_rad, "rom_max_rad": patient.rom_max_rad}
+
+
+def validate_params(controller: str, params: dict[str, Any]) -> None:
+    spec = REGISTRY.get(controller)
+    if spec is None:
+        raise SessionError(422, [{"loc": ["body", "controller"], "type": "value_error",
+                                  "msg": f"Unknown controller {controller!r}; available: {', '.join(sorted(REGISTRY))}"}])
+    try:
+        spec.make_params(params)
+    except ParameterError as exc:
+        name = getattr(exc, "parameter", None)
+        loc = ["body", "params", name] if name else ["body", "params"]
+        raise SessionError(422, [{"loc": loc, "type": "value_error", "msg": str(exc)}]) from None
+
+
+def _refusal(reply: RuntimeReply) -> SessionError:
+    status = _STATUS_OF_CODE.get(reply.code, 409)
+    if status == 422:
+        return SessionError(422, [{"loc": ["body", "params"], "type": "value_error", "msg": reply.error}])
+    return SessionError(status, reply.error or f"the runtime refused {reply.op}")
+
+
+async def ask_runtime(bridge: BusBridge, device_id: str, request: RuntimeRequest, timeout: float) -> RuntimeReply:
+    try:
+        return await asyncio.to_thread(bridge.runtime_request, device_id, request, timeout)
+    except RuntimeUnavailable as exc:
+        raise SessionError(504, str(exc)) from None
+
+
+async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate, timeout: float) -> TherapySession:
+    patient = get_patient_or_404(db, body.patient_id)
+    validate_params(body.controller, body.params)
+    entry = bridge.devices.get(body.device_id)
+    if entry is None:
+        raise SessionError(404, f"Device {body.device_id} is not known: no device node with that id has joined "
+                                f"the bus. Check the device id, or start its device node")
+    if not entry.online:
+        raise SessionError(409, f"Device {body.device_id} is offline; switch it on (or start its simulator) "
+                                f"and try again")
+    if not entry.runtime_online:
+        raise SessionError(409, f"No control runtime is running for device {body.device_id}; start "
+                                f"`python -m controllers.runtime --device {body.device_id}`")
+    busy = db.scalar(select(TherapySession).where(TherapySession.device_id == body.device_id,
+                                                  TherapySession.status.in_(LIVE_STATUSES)))
+    if busy is not None:
+        raise SessionError(409, f"Device {body.device_id} is busy with session {busy.id}; stop it first")
+    session = TherapySession(patient_id=patient.id, device_id=body.device_id, controller=body.controller,
+                             params=body.params, status="starting", created_by_id=user.id)
+    db.add(session)
+    db.commit()
+    request = RuntimeRequest(op="start", session_id=str(session.id), controller=body.controller,
+                             params=body.params, patient=patient_profile(patient))
+    try:
+        reply = await ask_runtime(bridge, body.device_id, request, timeout)
+        if not reply.ok:
+            raise _refusal(reply)
+    except SessionError:
+        db.delete(session)  # it never ran: nothing to keep
+        db.commit()
+        raise
+    session.status, session.started_at = "running", utcnow()
+    record(db, user, "session.start", "session", session.id, None,
+           {"patient_id": patient.id, "device_id": body.device_id, "controller": body.controller,
+            "params": body.params})
+    db.commit()
+    return session
+
+
+async def stop(db: Session, bridge: BusBridge, user: User, session: TherapySession, timeout: float) -> TherapySession:
+    if session.status not in LIVE_STATUSES:
+        raise SessionError(409, f"Session {session.id} is not running (it is {session.status})")
+    reply = await ask_runtime(bridge, session.device_id,
+                              RuntimeRequest(op="stop", session_id=str(session.id), reason=f"stopped by {user.username}"),
+                              timeout)
+    if not reply.ok and reply.code not in ("not_running", "wrong_session"):
+        raise _refusal(reply)
+    db.refresh(session)
+    if session.status in LIVE_STATUSES:
+        session.status, session.stopped_at = "stopped", utcnow()
+        if not reply.ok:
+            session.fault_reason = f"the runtime no longer ran this session ({reply.error})"
+    record(db, user, "session.stop", "session", session.id, {"status": "running"}, {"status": session.status})
+    db.commit()
+    return session
+
+
+def list_sessions(db: Session, patient_id: int | None, status: str | None, offset: int,
+                  limit: int) -> tuple[list[TherapySession], int]:
+    query = select(TherapySession)
+    if patient_id is not None:
+        query = query.where(TherapySession.patient_id == patient_id)
+    if status:
+        query = query.where(TherapySession.status == status)
+    total = db.scalar(select(func.count()).select_from(query.subquery())) or 0
+    rows = db.scalars(query.order_by(TherapySession.id.desc()).offset(offset).limit(limit)).all()
+    return list(rows), total

@@ -1,0 +1,70 @@
+"""Reading recorded telemetry back: chunks → arrays, time window, min/max decimation that keeps peaks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.db.models import TelemetryChunk
+from backend.recorder.chunks import decode_chunk
+
+
+def load(db: Session, session_id: int, start: float | None = None,
+         end: float | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """All samples of a session in [start, end] (device time, s), in sample order."""
+    query = select(TelemetryChunk).where(TelemetryChunk.session_id == session_id).order_by(TelemetryChunk.seq)
+    if start is not None:
+        query = query.where(TelemetryChunk.t1 >= start)
+    if end is not None:
+        query = query.where(TelemetryChunk.t0 <= end)
+    decoded = [decode_chunk(chunk.data, chunk.columns, chunk.n_samples) for chunk in db.scalars(query)]
+    if not decoded:
+        return np.empty(0), {}
+    names = list(dict.fromkeys(name for _, series in decoded for name in series))
+    t = np.concatenate([chunk_t for chunk_t, _ in decoded])
+    data = {name: np.concatenate([series.get(name, np.full(chunk_t.size, np.nan, np.float32))
+                                  for chunk_t, series in decoded]) for name in names}
+    mask = np.ones(t.size, bool)
+    if start is not None:
+        mask &= t >= start
+    if end is not None:
+        mask &= t <= end
+    return t[mask], {name: values[mask] for name, values in data.items()}
+
+
+def minmax_decimate(t: np.ndarray, series: dict[str, np.ndarray],
+                    max_points: int) -> tuple[np.ndarray, dict[str, np.ndarray], bool]:
+    """Reduce to at most ``max_points`` samples, keeping each bucket's minimum and maximum of every series.
+
+    Each bucket of consecutive samples becomes two points, at the bucket's first and last time; per series
+    they hold its minimum and maximum in the order they occurred, so peaks survive any zoom level.
+    """
+    n = t.size
+    if n <= max_points or max_points < 2:
+        return t, series, False
+    buckets = max_points // 2
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    first, last = edges[:-1], edges[1:] - 1
+    t_out = np.empty(2 * buckets)
+    t_out[0::2], t_out[1::2] = t[first], t[last]
+    out: dict[str, np.ndarray] = {}
+    for name, values in series.items():
+        filled = np.where(np.isnan(values), np.inf, values)
+        i_min = np.array([a + int(np.argmin(filled[a:b + 1])) for a, b in zip(first, last)])
+        filled = np.where(np.isnan(values), -np.inf, values)
+        i_max = np.array([a + int(np.argmax(filled[a:b + 1])) for a, b in zip(first, last)])
+        low, high = np.minimum(i_min, i_max), np.maximum(i_min, i_max)
+        pair = np.empty(2 * buckets, dtype=values.dtype)
+        pair[0::2], pair[1::2] = values[low], values[high]
+        out[name] = pair
+    return t_out, out, True
+
+
+def as_json_lists(t: np.ndarray, series: dict[str, np.ndarray]) -> tuple[list[float], dict[str, list[float | None]]]:
+    def clean(values: np.ndarray) -> list[float | None]:
+        return [None if not math.isfinite(v) else v for v in values.astype(float).tolist()]
+
+    return t.astype(float).tolist(), {name: clean(values) for name, values in series.items()}

@@ -1,0 +1,104 @@
+"""The 3D view behind the backend's authentication.
+
+viser has no authentication and listens on 127.0.0.1 only. The backend serves viser's page at
+``/viewer/`` and proxies its WebSocket at ``/viewer/ws``; the WebSocket needs a viewer ticket (a short
+JWT for one session, audience "viewer", so it cannot be used as an API token) that
+``GET /api/v1/sessions/{id}/viewer`` hands out inside the iframe URL.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from urllib.parse import quote, urlencode
+
+import jwt
+import viser
+import websockets
+from fastapi import APIRouter, Query, WebSocket, status
+from fastapi.responses import FileResponse
+from starlette.requests import HTTPConnection
+from starlette.websockets import WebSocketDisconnect
+
+from backend.auth.security import ALGORITHM
+
+VIEWER_PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
+TICKET_AUDIENCE = "viewer"
+TICKET_HOURS = 12
+
+router = APIRouter(tags=["viewer"])
+
+
+def create_ticket(secret_key: str, user_id: int, session_id: int) -> str:
+    now = datetime.now(UTC)
+    claims = {"sub": str(user_id), "aud": TICKET_AUDIENCE, "session": str(session_id), "iat": now,
+              "exp": now + timedelta(hours=TICKET_HOURS)}
+    return jwt.encode(claims, secret_key, algorithm=ALGORITHM)
+
+
+def session_of_ticket(secret_key: str, ticket: str) -> str | None:
+    try:
+        claims = jwt.decode(ticket, secret_key, algorithms=[ALGORITHM], audience=TICKET_AUDIENCE,
+                            options={"require": ["sub", "exp", "aud", "session"]})
+    except jwt.InvalidTokenError:
+        return None
+    return str(claims["session"])
+
+
+def viewer_url(conn: HTTPConnection, ticket: str) -> str:
+    """Same-origin iframe URL; viser's client takes its WebSocket address from ``?websocket=``."""
+    scheme = "wss" if conn.url.scheme == "https" else "ws"
+    socket = f"{scheme}://{conn.url.netloc}/viewer/ws?{urlencode({'ticket': ticket})}"
+    return f"/viewer/?websocket={quote(socket, safe='')}"
+
+
+@router.get("/viewer/", include_in_schema=False)
+def viewer_page() -> FileResponse:
+    return FileResponse(VIEWER_PAGE, media_type="text/html", headers={"Cache-Control": "no-cache"})
+
+
+@router.websocket("/viewer/ws")
+async def viewer_socket(websocket: WebSocket, ticket: str = Query("")) -> None:
+    settings = websocket.app.state.settings
+    session_id = session_of_ticket(settings.secret_key, ticket)
+    service = getattr(websocket.app.state, "viewer", None)
+    if session_id is None or service is None:
+        await websocket.close(code=status.WS_1008_POLICY_VIOLATION,
+                              reason="invalid or expired viewer ticket; reload the session page")
+        return
+    offered = [p.strip() for p in websocket.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
+    upstream_url = f"ws://127.0.0.1:{service.port}/?session={session_id}"
+    try:
+        upstream = await websockets.connect(upstream_url, subprotocols=offered or None, max_size=None,
+                                            compression=None)
+    except OSError:
+        await websocket.close(code=status.WS_1011_INTERNAL_ERROR, reason="the 3D viewer is not running")
+        return
+    await websocket.accept(subprotocol=upstream.subprotocol)
+
+    async def browser_to_viewer() -> None:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            await upstream.send(message["bytes"] if message.get("bytes") is not None else message["text"])
+
+    async def viewer_to_browser() -> None:
+        async for data in upstream:
+            if isinstance(data, bytes):
+                await websocket.send_bytes(data)
+            else:
+                await websocket.send_text(data)
+
+    tasks = [asyncio.create_task(browser_to_viewer()), asyncio.create_task(viewer_to_browser())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in tasks:
+            task.cancel()
+        with contextlib.suppress(Exception, WebSocketDisconnect):
+            await upstream.close()
+        with contextlib.suppress(Exception):
+            await websocket.close()

@@ -1,0 +1,338 @@
+"""The control runtime process: one per device, binds sessions to the device over Zenoh.
+
+Threads: Zenoh's callbacks only enqueue raw payloads; one loop thread decodes them (malformed ones are
+counted and dropped), runs the session and publishes commands, telemetry and events, and answers control
+queries (a query is replied from the loop thread, so requests and control ticks never race).
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import queue
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from controllers.runtime.session import SessionLoop
+from controllers.runtime.spool import Spool
+from devices.protocol import (
+    Command,
+    DeviceControlReply,
+    DeviceControlRequest,
+    DeviceInfo,
+    DeviceState,
+    DropCounter,
+    EmgBlock,
+    InfoRequest,
+    ReferenceState,
+    RuntimeReply,
+    RuntimeRequest,
+    RuntimeStatus,
+    SessionEvent,
+    SpoolReply,
+    SpoolRequest,
+    TelemetryBatch,
+    encode,
+    keys,
+)
+
+log = logging.getLogger("controllers.runtime")
+
+DEVICE_QUERY_TIMEOUT_S = 2.0
+STATE_TIMEOUT_S = 1.0  # a running session faults when the device sends no state for this long
+
+
+class RuntimeError_(Exception):
+    """A refused control request: ``code`` for programs, the message for people."""
+
+    def __init__(self, code: str, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+class RuntimeNode:
+    def __init__(self, session: zenoh.Session, device_id: str, spool_dir: Path):
+        self.z = session
+        self.device_id = keys.check_id(device_id)
+        self.spool_dir = spool_dir
+        self.drops = DropCounter(f"runtime {device_id}")
+        self.inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.state = "idle"
+        self.loop: SessionLoop | None = None
+        self.spool: Spool | None = None
+        self.fault = ""
+        self.device_online = False
+        self.device_status = ""
+        self.last_state: DeviceState | None = None
+        self.last_state_wall = 0.0
+        self._spool_queryable = None
+        self._spool_lock = threading.Lock()
+        self._stopping = threading.Event()
+
+        self._command_pub = session.declare_publisher(keys.device_command(device_id))
+        self._subscribers = [
+            session.declare_subscriber(keys.device_state(device_id), self._enqueue),
+            session.declare_subscriber(keys.device_emg(device_id), self._enqueue),
+            session.declare_subscriber(keys.device_reference(device_id), self._enqueue),
+        ]
+        self._alive_sub = session.liveliness().declare_subscriber(
+            keys.device_alive(device_id), self._on_device_alive, history=True)
+        self._control = session.declare_queryable(keys.runtime_control(device_id), self._on_control_query)
+        self._token = session.liveliness().declare_token(keys.runtime_alive(device_id))
+        self._thread = threading.Thread(target=self._run, name=f"runtime-{device_id}", daemon=True)
+
+    # --- zenoh callbacks: enqueue only ---------------------------------------------------------------
+
+    def _enqueue(self, sample: zenoh.Sample) -> None:
+        self.inbox.put(("sample", str(sample.key_expr), sample.payload.to_bytes()))
+
+    def _on_device_alive(self, sample: zenoh.Sample) -> None:
+        self.inbox.put(("alive", sample.kind == zenoh.SampleKind.PUT, None))
+
+    def _on_control_query(self, query: zenoh.Query) -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        self.inbox.put(("control", query, payload))
+
+    def _on_spool_query(self, query: zenoh.Query) -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        request = self.drops.decode(str(query.key_expr), payload, SpoolRequest)
+        with self._spool_lock:
+            spool = self.spool
+            if request is None or spool is None or request.session_id != spool.session_id:
+                reply = SpoolReply(session_id=spool.session_id if spool else "", batches=[], last_seq=-1,
+                                   error="malformed spool request" if request is None else "no such session here")
+            else:
+                batches = spool.read_from(request.from_seq, request.max_batches)
+                reply = SpoolReply(session_id=spool.session_id, batches=batches, last_seq=spool.last_seq)
+        query.reply(query.key_expr, encode(reply))
+
+    # --- loop --------------------------------------------------------------------------------------
+
+    def start(self) -> None:
+        gc.collect()
+        gc.freeze()  # the loop allocates little; freezing the start-up heap keeps GC pauses short
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stopping.set()
+        self._thread.join(timeout=2.0)
+        if self.state in ("running", "paused"):
+            self._end_session("stopped", "runtime shut down", kind="stopped")
+        self._token.undeclare()
+
+    def _run(self) -> None:
+        while not self._stopping.is_set():
+            try:
+                kind, a, b = self.inbox.get(timeout=0.05)
+            except queue.Empty:
+                self._check_timeouts()
+                continue
+            try:
+                if kind == "sample":
+                    self._on_sample(a, b)
+                elif kind == "alive":
+                    self._on_alive_change(a)
+                elif kind == "control":
+                    self._answer_control(a, b)
+            except Exception:  # a bug must not kill the loop: fault the session and carry on
+                log.exception("runtime loop error")
+                if self.state in ("running", "paused"):
+                    self._fault("internal error in the runtime loop; see the runtime log")
+            self._check_timeouts()
+
+    def _on_sample(self, key: str, payload: bytes) -> None:
+        message = self.drops.decode(key, payload, (DeviceState, EmgBlock, ReferenceState))
+        if message is None:
+            return
+        if isinstance(message, DeviceState):
+            self.last_state, self.last_state_wall = message, time.monotonic()
+            if message.status != self.device_status:
+                log.info("device %s status %s %s", self.device_id, message.status, message.reason)
+            self.device_status = message.status
+            if self.loop is not None and self.state in ("running", "paused"):
+                result = self.loop.on_state(message)
+                for event in result.events:
+                    self._publish_event(event)
+                if result.command is not None:
+                    self._command_pub.put(encode(result.command))
+                if result.batch is not None:
+                    self._publish_batch(result.batch)
+                if result.fault:
+                    self._fault(result.fault, kind="watchdog" if "protective_stop" in result.fault else "safety_stop")
+        elif self.loop is not None:
+            if isinstance(message, EmgBlock):
+                self.loop.on_emg(message)
+            else:
+                self.loop.on_reference(message)
+
+    def _on_alive_change(self, alive: bool) -> None:
+        self.device_online = alive
+        log.info("device %s %s", self.device_id, "online" if alive else "lost")
+        if not alive and self.state in ("running", "paused"):
+            self._fault(f"device {self.device_id} disappeared from the bus", kind="device_lost")
+
+    def _check_timeouts(self) -> None:
+        if self.state == "running" and time.monotonic() - self.last_state_wall > STATE_TIMEOUT_S:
+            self._fault(f"no state from device {self.device_id} for {STATE_TIMEOUT_S:.0f} s", kind="device_lost")
+
+    # --- control requests --------------------------------------------------------------------------
+
+    def _answer_control(self, query: zenoh.Query, payload: bytes) -> None:
+        request = self.drops.decode(str(query.key_expr), payload, RuntimeRequest)
+        if request is None:
+            reply = RuntimeReply(ok=False, op="", status=self.status(), code="bad_request",
+                                 error="malformed control request: expected a RuntimeRequest message")
+        else:
+            try:
+                self._handle(request)
+                reply = RuntimeReply(ok=True, op=request.op, status=self.status())
+            except RuntimeError_ as exc:
+                reply = RuntimeReply(ok=False, op=request.op, status=self.status(), code=exc.code, error=str(exc))
+        query.reply(query.key_expr, encode(reply))
+
+    def _handle(self, request: RuntimeRequest) -> None:
+        op = request.op
+        if op == "status":
+            return
+        if op == "start":
+            return self._start(request)
+        if op == "estop":
+            return self._estop(request.reason or "E-stop")
+        if op == "reset":
+            if self.state in ("running", "paused"):
+                raise RuntimeError_("busy", "a session is running; stop it before resetting")
+            reply = self._device_control("reset", request.reason or "reset by runtime request")
+            if not reply.ok:
+                raise RuntimeError_("device_refused", reply.error)
+            self.state, self.fault = "idle", ""
+            return
+        if self.loop is None or self.state not in ("running", "paused"):
+            raise RuntimeError_("not_running", f"no session is running on {self.device_id}")
+        if request.session_id and request.session_id != self.loop.session_id:
+            raise RuntimeError_("wrong_session", f"session {request.session_id} is not the one running "
+                                                 f"({self.loop.session_id})")
+        if op == "stop":
+            self._end_session("stopped", request.reason or "stopped on request", kind="stopped")
+        elif op == "pause":
+            self.loop.paused, self.state = True, "paused"
+            self._publish_event(self.loop.event("paused", "session paused"))
+        elif op == "resume":
+            self.loop.paused, self.state = False, "running"
+            self._publish_event(self.loop.event("resumed", "session resumed"))
+        elif op == "set_mode":
+            if request.mode is None:
+                raise RuntimeError_("bad_request", "set_mode needs a mode")
+            self._publish_event(self.loop.set_mode(request.mode))
+        elif op == "set_params":
+            try:
+                self._publish_event(self.loop.set_params(request.params))
+            except ValueError as exc:
+                raise RuntimeError_("invalid_params", str(exc)) from None
+
+    def _start(self, request: RuntimeRequest) -> None:
+        if self.state in ("running", "paused"):
+            raise RuntimeError_("busy", f"device {self.device_id} is busy with session {self.loop.session_id}")
+        try:
+            keys.check_id(request.session_id)
+        except ValueError as exc:
+            raise RuntimeError_("bad_request", str(exc)) from None
+        info = self._device_info()
+        try:
+            loop = SessionLoop(request.session_id, request.controller, request.params, info, request.patient)
+        except (KeyError, ValueError) as exc:
+            raise RuntimeError_("invalid_params", str(exc).strip("'\"")) from None
+        if self.device_status in ("protective_stop", "estop"):
+            raise RuntimeError_("device_stopped", f"device {self.device_id} is in {self.device_status.replace('_', ' ')}"
+                                                  f"; reset it before starting a session")
+        reply = self._device_control("activate", f"session {request.session_id}")
+        if not reply.ok:
+            raise RuntimeError_("device_stopped", reply.error)
+        with self._spool_lock:
+            if self.spool is not None:
+                self.spool.close()
+            self.spool = Spool(self.spool_dir, request.session_id)
+        if self._spool_queryable is not None:
+            self._spool_queryable.undeclare()
+        self._spool_queryable = self.z.declare_queryable(keys.session_spool(request.session_id), self._on_spool_query)
+        self.loop, self.state, self.fault = loop, "running", ""
+        self.last_state_wall = time.monotonic()
+        self._publish_event(loop.event("started", f"session started: {request.controller} on {self.device_id}",
+                                       {"params": request.params, "device": info.kind}))
+
+    def _estop(self, reason: str) -> None:
+        self._command_pub.put(encode(Command(device_id=self.device_id, seq=-1, state_seq=-1, protective_stop=True)))
+        self._device_control("estop", reason)
+        if self.state in ("running", "paused"):
+            self._end_session("faulted", f"E-stop: {reason}", kind="estop")
+
+    def _fault(self, reason: str, kind: str = "safety_stop") -> None:
+        self._command_pub.put(encode(Command(device_id=self.device_id, seq=-1, state_seq=-1, protective_stop=True,
+                                             session_id=self.loop.session_id if self.loop else "")))
+        log.warning("session faulted: %s", reason)
+        self._end_session("faulted", reason, kind=kind)
+
+    def _end_session(self, state: str, reason: str, kind: str) -> None:
+        loop = self.loop
+        if loop is None:
+            return
+        if state == "stopped":
+            seq = self.last_state.seq if self.last_state else -1
+            self._command_pub.put(encode(loop.stop_command(seq)))
+            self._device_control("deactivate", reason)
+        batch = loop.flush()
+        if batch is not None:
+            self._publish_batch(batch)
+        if kind != state:
+            self._publish_event(loop.event(kind, reason))
+        self._publish_event(loop.event(state, reason, {"last_seq": loop.telemetry_seq}))
+        self.state = "idle" if state == "stopped" else "faulted"
+        self.fault = reason if state == "faulted" else ""
+
+    # --- bus helpers -------------------------------------------------------------------------------
+
+    def _device_info(self) -> DeviceInfo:
+        for reply in self.z.get(keys.device_info(self.device_id), payload=encode(InfoRequest()),
+                                timeout=DEVICE_QUERY_TIMEOUT_S):
+            if reply.ok is not None:
+                info = self.drops.decode(keys.device_info(self.device_id), reply.ok.payload.to_bytes(), DeviceInfo)
+                if info is not None:
+                    return info
+        raise RuntimeError_("device_offline", f"device {self.device_id} did not answer its info query; "
+                                              f"is its device node running?")
+
+    def _device_control(self, op: str, reason: str) -> DeviceControlReply:
+        key = keys.device_control(self.device_id)
+        for reply in self.z.get(key, payload=encode(DeviceControlRequest(op=op, reason=reason)),
+                                timeout=DEVICE_QUERY_TIMEOUT_S):
+            if reply.ok is not None:
+                answer = self.drops.decode(key, reply.ok.payload.to_bytes(), DeviceControlReply)
+                if answer is not None:
+                    return answer
+        return DeviceControlReply(ok=False, op=op, status="", error=f"device {self.device_id} did not answer {op}")
+
+    def _publish_batch(self, batch: TelemetryBatch) -> None:
+        with self._spool_lock:
+            if self.spool is not None:
+                self.spool.append(batch)
+        self.z.put(keys.session_telemetry(batch.session_id), encode(batch))
+
+    def _publish_event(self, event: SessionEvent) -> None:
+        log.info("event %s: %s", event.kind, event.message)
+        self.z.put(keys.session_events(event.session_id), encode(event))
+
+    def status(self) -> RuntimeStatus:
+        loop = self.loop
+        return RuntimeStatus(
+            device_id=self.device_id, state=self.state, session_id=loop.session_id if loop else "",
+            controller=loop.binding.name if loop else "", params=loop.user_params if loop else {},
+            forced_mode=loop.forced_mode if loop else "auto", mode=loop.mode if loop else "",
+            device_status=self.device_status, device_online=self.device_online,
+            telemetry_seq=loop.telemetry_seq if loop else -1, fault=self.fault,
+        )
+
+    def stats(self) -> dict[str, Any]:
+        return {"drops": self.drops.snapshot()}

@@ -1,0 +1,169 @@
+"""One therapy session's control loop, free of I/O: device messages in, command, telemetry and events out.
+
+The runtime process (``controllers.runtime.node``) feeds it bus messages and publishes what it returns;
+tests and the offline simulator drive it directly with a simulator's messages.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from controllers.runtime.bindings import Binding, binding_for
+from controllers.runtime.safety import Supervisor
+from devices.protocol import (
+    Command,
+    DeviceInfo,
+    DeviceState,
+    EmgBlock,
+    ReferenceState,
+    SessionEvent,
+    TelemetryBatch,
+)
+from devices.protocol.columns import MODE_CODES
+
+TELEMETRY_RATE_HZ = 50.0
+
+
+@dataclass
+class StepResult:
+    command: Command | None = None
+    batch: TelemetryBatch | None = None
+    events: list[SessionEvent] = field(default_factory=list)
+    fault: str = ""  # non-empty: the session must fault (the command is a protective stop)
+
+
+class SessionLoop:
+    """Binds one controller to one device for one session.
+
+    ``on_state`` is called once per device state (the control period is the device's ``rate_hz``);
+    ``on_emg`` and ``on_reference`` update the latest sEMG activation and healthy-arm reference.
+    """
+
+    def __init__(self, session_id: str, controller: str, params: dict[str, Any], info: DeviceInfo,
+                 patient: dict[str, Any]):
+        self.session_id = session_id
+        self.info = info
+        self.binding: Binding = binding_for(controller, info)
+        self.user_params = dict(params)
+        self.patient = dict(patient)
+        self.params = self.binding.make_params(self.user_params, info, self.patient)
+        self.state = self.binding.initial_state(self.params)
+        self.conditioner = self.binding.make_conditioner(info, self.patient)
+        self.supervisor = Supervisor(info, self.patient)
+        self.dt = 1.0 / info.rate_hz
+        self.batch_size = max(1, round(info.rate_hz / TELEMETRY_RATE_HZ))
+        self.reference: ReferenceState | None = None
+        self.activation = np.zeros(len(info.emg_channels))
+        self.mode = ""
+        self.forced_mode = "auto"
+        self.paused = False
+        self._command_seq = 0
+        self._batch_seq = 0
+        self._event_seq = 0
+        self._rows: dict[str, list[float]] = {name: [] for name in self.binding.column_names}
+        self._times: list[float] = []
+        self.last_t = math.nan
+
+    # --- inputs ------------------------------------------------------------------------------------
+
+    def on_emg(self, block: EmgBlock) -> None:
+        if block.samples and block.samples[0]:
+            self.activation = self.conditioner.step(np.asarray(block.samples, dtype=float))
+
+    def on_reference(self, reference: ReferenceState) -> None:
+        self.reference = reference
+
+    def on_state(self, state: DeviceState) -> StepResult:
+        result = StepResult()
+        self.last_t = state.t
+        if state.status in ("protective_stop", "estop"):
+            result.fault = f"device reported {state.status}: {state.reason or 'no reason given'}"
+            return result
+        if self.reference is None:
+            return result  # nothing to follow yet; the device stays compliant until the first reference
+        if self.paused:
+            result.command = self._command(state, self.binding.hold_command(self.params, state))
+            return result
+        outputs, self.state = self.binding.step(self.params, self.state, state, self.reference, self.activation, self.dt)
+        setpoints, problem = self.supervisor.check(outputs.setpoints, outputs.row, state)
+        if problem:
+            result.fault = problem
+            result.command = self._command(state, self.binding.hold_command(self.params, state), stop=True)
+            result.events.append(self.event("safety_stop", problem, {"row": _jsonable(outputs.row)}))
+            return result
+        result.command = self._command(state, setpoints)
+        if outputs.mode != self.mode:
+            if self.mode:
+                result.events.append(self.event("mode_changed", f"mode {self.mode} → {outputs.mode}",
+                                                {"from": self.mode, "to": outputs.mode}))
+            self.mode = outputs.mode
+        row = dict(outputs.row)
+        row["mode"] = float(MODE_CODES.get(outputs.mode, math.nan))
+        self._times.append(state.t)
+        for name, values in self._rows.items():
+            values.append(float(row.get(name, math.nan)))
+        if len(self._times) >= self.batch_size:
+            result.batch = self.flush()
+        return result
+
+    # --- therapist requests ------------------------------------------------------------------------
+
+    def set_params(self, changes: dict[str, Any]) -> SessionEvent:
+        """Validate and apply parameter changes; raises the registry's ParameterError when refused."""
+        merged = {**self.user_params, **changes}
+        params = self.binding.make_params(merged, self.info, self.patient)
+        before = {name: self.user_params.get(name) for name in changes}
+        self.params = self.binding.carry_forced_mode(self.params, params)
+        self.user_params = merged
+        return self.event("params_changed", "parameters changed: " + ", ".join(f"{k} = {v}" for k, v in changes.items()),
+                          {"before": before, "after": dict(changes)})
+
+    def set_mode(self, mode: str) -> SessionEvent:
+        self.params = self.binding.force_mode(self.params, mode)
+        previous, self.forced_mode = self.forced_mode, mode
+        return self.event("forced_mode", f"assistance mode set to {mode} (was {previous})",
+                          {"from": previous, "to": mode})
+
+    # --- outputs -----------------------------------------------------------------------------------
+
+    def flush(self) -> TelemetryBatch | None:
+        if not self._times:
+            return None
+        batch = TelemetryBatch(session_id=self.session_id, seq=self._batch_seq, t=self._times,
+                               series=self._rows)
+        self._batch_seq += 1
+        self._times = []
+        self._rows = {name: [] for name in self.binding.column_names}
+        return batch
+
+    @property
+    def telemetry_seq(self) -> int:
+        return self._batch_seq - 1
+
+    def event(self, kind: str, message: str, data: dict[str, Any] | None = None) -> SessionEvent:
+        event = SessionEvent(session_id=self.session_id, seq=self._event_seq, t=self.last_t, wall_time=time.time(),
+                             kind=kind, message=message, data=data or {})
+        self._event_seq += 1
+        return event
+
+    def stop_command(self, state_seq: int) -> Command:
+        """The last command of a session: compliant, and ask the device for its protective stop."""
+        return self._command_from(state_seq, self.binding.compliant_setpoints(self.info), stop=False)
+
+    def _command(self, state: DeviceState, setpoints: dict[str, list[float]], stop: bool = False) -> Command:
+        return self._command_from(state.seq, setpoints, stop)
+
+    def _command_from(self, state_seq: int, setpoints: dict[str, list[float]], stop: bool) -> Command:
+        command = Command(device_id=self.info.device_id, seq=self._command_seq, state_seq=state_seq,
+                          protective_stop=stop, session_id=self.session_id, **setpoints)
+        self._command_seq += 1
+        return command
+
+
+def _jsonable(row: dict[str, float]) -> dict[str, float | None]:
+    return {name: (value if math.isfinite(value) else None) for name, value in row.items()}
