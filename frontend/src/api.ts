@@ -1,0 +1,353 @@
+// REST client for the backend (/api/v1). One place turns HTTP failures into an
+// ApiError with a message a clinician can act on; 401 on an authenticated call
+// triggers `onUnauthorized` (the app sends the user back to /login).
+
+import type {
+  ControllerInfo,
+  Device,
+  Page,
+  Patient,
+  PatientCreate,
+  Session,
+  SessionCreate,
+  SessionEvent,
+  Telemetry,
+  TokenResponse,
+  User,
+  ViewerInfo,
+} from "./types";
+
+export const API_PREFIX = "/api/v1";
+
+/** A message about one input field, from FastAPI's 422 `loc`. */
+export interface FieldError {
+  /** Path of the field as FastAPI gave it, without the leading "body"/"query"/"path". */
+  path: Array<string | number>;
+  /** Last string element of the path: the name of the field. */
+  field: string | null;
+  message: string;
+}
+
+export class ApiError extends Error {
+  readonly status: number;
+  readonly detail: unknown;
+  readonly fieldErrors: FieldError[];
+
+  constructor(status: number, message: string, detail: unknown = null, fieldErrors: FieldError[] = []) {
+    super(message);
+    this.name = "ApiError";
+    this.status = status;
+    this.detail = detail;
+    this.fieldErrors = fieldErrors;
+  }
+
+  /** Field error message for one field name, if the server named it. */
+  fieldMessage(field: string): string | null {
+    const hits = this.fieldErrors.filter((e) => e.field === field || e.path.includes(field));
+    return hits.length ? hits.map((e) => e.message).join("; ") : null;
+  }
+}
+
+/** Status 0 stands for "no HTTP answer at all" (network down, server unreachable). */
+export const NETWORK_ERROR = 0;
+
+const LOC_ROOTS = new Set(["body", "query", "path", "header", "cookie", "form"]);
+
+/** Turn a FastAPI error body into a message and field errors. */
+export function parseErrorBody(status: number, body: unknown): { message: string; fieldErrors: FieldError[] } {
+  const detail = body && typeof body === "object" && "detail" in body ? (body as { detail: unknown }).detail : body;
+  if (typeof detail === "string" && detail.trim()) {
+    return { message: detail.trim(), fieldErrors: [] };
+  }
+  if (Array.isArray(detail)) {
+    const fieldErrors: FieldError[] = [];
+    for (const item of detail) {
+      if (!item || typeof item !== "object") continue;
+      const rec = item as { loc?: unknown; msg?: unknown };
+      const loc = Array.isArray(rec.loc) ? (rec.loc as Array<string | number>) : [];
+      const path = loc.length && typeof loc[0] === "string" && LOC_ROOTS.has(loc[0]) ? loc.slice(1) : loc.slice();
+      const strings = path.filter((p): p is string => typeof p === "string");
+      const field = strings.length ? strings[strings.length - 1] : null;
+      const msg = typeof rec.msg === "string" ? rec.msg : "is not valid";
+      fieldErrors.push({ path, field, message: msg });
+    }
+    if (fieldErrors.length) {
+      const message = fieldErrors
+        .map((e) => (e.path.length ? `${e.path.join(".")}: ${e.message}` : e.message))
+        .join("; ");
+      return { message, fieldErrors };
+    }
+  }
+  if (detail && typeof detail === "object" && "msg" in detail && typeof (detail as { msg: unknown }).msg === "string") {
+    return { message: (detail as { msg: string }).msg, fieldErrors: [] };
+  }
+  return { message: defaultStatusMessage(status), fieldErrors: [] };
+}
+
+export function defaultStatusMessage(status: number): string {
+  switch (status) {
+    case NETWORK_ERROR:
+      return "The server could not be reached";
+    case 400:
+      return "The request was not accepted";
+    case 401:
+      return "You are not logged in";
+    case 403:
+      return "You do not have permission to do this";
+    case 404:
+      return "Not found";
+    case 409:
+      return "This conflicts with the current state";
+    case 422:
+      return "Some values are not valid";
+    case 502:
+    case 503:
+      return "The service is temporarily unavailable";
+    case 504:
+      return "The device runtime did not answer in time";
+    default:
+      return status >= 500 ? `The server hit an error (HTTP ${status})` : `The request failed (HTTP ${status})`;
+  }
+}
+
+/** What a user should do next, by status; pages may pass their own hints. */
+export function nextStepHint(status: number): string {
+  switch (status) {
+    case NETWORK_ERROR:
+      return "Check that the backend is running and your network connection, then try again.";
+    case 401:
+      return "Log in again.";
+    case 403:
+      return "Ask an administrator for the right role.";
+    case 404:
+      return "Check the selection, reload the page and try again.";
+    case 409:
+      return "Reload to see the current state, then try again.";
+    case 422:
+      return "Correct the highlighted values and try again.";
+    case 504:
+      return "Check that the device and its control runtime are running, then try again.";
+    default:
+      return status >= 500 ? "Try again in a moment; if it keeps failing, contact your administrator." : "Try again.";
+  }
+}
+
+/** A user-facing sentence: what went wrong, then what to do next. */
+export function describeError(err: unknown, hints: Partial<Record<number, string>> = {}): string {
+  if (err instanceof ApiError) {
+    const hint = hints[err.status] ?? nextStepHint(err.status);
+    const msg = err.message.replace(/[.\s]+$/, "");
+    return hint ? `${msg}. ${hint}` : `${msg}.`;
+  }
+  if (err instanceof Error && err.name === "AbortError") return "The request was cancelled.";
+  const text = err instanceof Error ? err.message : String(err);
+  return `Something went wrong: ${text}. Reload the page and try again.`;
+}
+
+export interface TokenStore {
+  get(): string | null;
+  set(token: string): void;
+  clear(): void;
+}
+
+/** Token storage in localStorage (so bookmarks open in new tabs stay logged in). */
+export function browserTokenStore(key = "rehab.token"): TokenStore {
+  return {
+    get: () => {
+      try {
+        return localStorage.getItem(key);
+      } catch {
+        return null;
+      }
+    },
+    set: (t) => {
+      try {
+        localStorage.setItem(key, t);
+      } catch {
+        /* storage unavailable: token lives only in memory for this page */
+      }
+    },
+    clear: () => {
+      try {
+        localStorage.removeItem(key);
+      } catch {
+        /* ignore */
+      }
+    },
+  };
+}
+
+export function memoryTokenStore(initial: string | null = null): TokenStore {
+  let token = initial;
+  return {
+    get: () => token,
+    set: (t) => {
+      token = t;
+    },
+    clear: () => {
+      token = null;
+    },
+  };
+}
+
+export type Query = Record<string, string | number | boolean | null | undefined>;
+
+export interface RequestOptions {
+  query?: Query;
+  json?: unknown;
+  form?: Record<string, string>;
+  /** Send the bearer token and treat 401 as "logged out" (default true). */
+  auth?: boolean;
+  signal?: AbortSignal;
+}
+
+export interface ApiClientOptions {
+  tokens: TokenStore;
+  baseUrl?: string;
+  fetch?: typeof fetch;
+  onUnauthorized?: () => void;
+}
+
+export function buildQuery(query: Query | undefined): string {
+  if (!query) return "";
+  const params = new URLSearchParams();
+  for (const [k, v] of Object.entries(query)) {
+    if (v === undefined || v === null || v === "") continue;
+    params.set(k, String(v));
+  }
+  const s = params.toString();
+  return s ? `?${s}` : "";
+}
+
+export class ApiClient {
+  readonly tokens: TokenStore;
+  private readonly baseUrl: string;
+  private readonly fetchImpl: typeof fetch;
+  private readonly onUnauthorized: () => void;
+
+  constructor(opts: ApiClientOptions) {
+    this.tokens = opts.tokens;
+    this.baseUrl = opts.baseUrl ?? API_PREFIX;
+    // Bind so `fetch` is not called with the client as `this` (browsers reject that).
+    const f = opts.fetch ?? globalThis.fetch;
+    this.fetchImpl = f.bind(globalThis);
+    this.onUnauthorized = opts.onUnauthorized ?? (() => {});
+  }
+
+  async request<T>(method: string, path: string, opts: RequestOptions = {}): Promise<T> {
+    const auth = opts.auth ?? true;
+    const headers: Record<string, string> = { Accept: "application/json" };
+    let body: BodyInit | undefined;
+    if (opts.form) {
+      headers["Content-Type"] = "application/x-www-form-urlencoded";
+      body = new URLSearchParams(opts.form).toString();
+    } else if (opts.json !== undefined) {
+      headers["Content-Type"] = "application/json";
+      body = JSON.stringify(opts.json);
+    }
+    const token = this.tokens.get();
+    if (auth && token) headers["Authorization"] = `Bearer ${token}`;
+
+    let res: Response;
+    try {
+      res = await this.fetchImpl(this.baseUrl + path + buildQuery(opts.query), {
+        method,
+        headers,
+        body,
+        signal: opts.signal,
+      });
+    } catch (e) {
+      if (e instanceof Error && e.name === "AbortError") throw e;
+      throw new ApiError(NETWORK_ERROR, defaultStatusMessage(NETWORK_ERROR), null);
+    }
+
+    const text = await res.text().catch(() => "");
+    let data: unknown = null;
+    if (text) {
+      try {
+        data = JSON.parse(text);
+      } catch {
+        data = text;
+      }
+    }
+    if (!res.ok) {
+      const { message, fieldErrors } = parseErrorBody(res.status, data);
+      const err = new ApiError(res.status, message, data, fieldErrors);
+      if (res.status === 401 && auth) {
+        this.tokens.clear();
+        this.onUnauthorized();
+      }
+      throw err;
+    }
+    return data as T;
+  }
+
+  // ---- auth ----
+  async login(username: string, password: string): Promise<TokenResponse> {
+    const tok = await this.request<TokenResponse>("POST", "/auth/login", {
+      form: { username, password },
+      auth: false,
+    });
+    if (!tok || typeof tok.access_token !== "string") {
+      throw new ApiError(500, "The server answered the login without a token");
+    }
+    this.tokens.set(tok.access_token);
+    return tok;
+  }
+
+  logout(): void {
+    this.tokens.clear();
+  }
+
+  me(signal?: AbortSignal): Promise<User> {
+    return this.request("GET", "/auth/me", { signal });
+  }
+
+  // ---- patients ----
+  listPatients(q: { q?: string; offset?: number; limit?: number } = {}, signal?: AbortSignal): Promise<Page<Patient>> {
+    return this.request("GET", "/patients", { query: q, signal });
+  }
+  getPatient(id: number, signal?: AbortSignal): Promise<Patient> {
+    return this.request("GET", `/patients/${encodeURIComponent(id)}`, { signal });
+  }
+  createPatient(p: PatientCreate): Promise<Patient> {
+    return this.request("POST", "/patients", { json: p });
+  }
+
+  // ---- devices & controllers ----
+  listDevices(signal?: AbortSignal): Promise<Device[]> {
+    return this.request("GET", "/devices", { signal });
+  }
+  listControllers(signal?: AbortSignal): Promise<ControllerInfo[]> {
+    return this.request("GET", "/controllers", { signal });
+  }
+
+  // ---- sessions ----
+  listSessions(
+    q: { patient_id?: number; status?: string; offset?: number; limit?: number } = {},
+    signal?: AbortSignal,
+  ): Promise<Page<Session>> {
+    return this.request("GET", "/sessions", { query: q, signal });
+  }
+  getSession(id: number, signal?: AbortSignal): Promise<Session> {
+    return this.request("GET", `/sessions/${encodeURIComponent(id)}`, { signal });
+  }
+  createSession(s: SessionCreate): Promise<Session> {
+    return this.request("POST", "/sessions", { json: s });
+  }
+  stopSession(id: number): Promise<Session> {
+    return this.request("POST", `/sessions/${encodeURIComponent(id)}/stop`);
+  }
+  getTelemetry(id: number, maxPoints = 2000, signal?: AbortSignal): Promise<Telemetry> {
+    return this.request("GET", `/sessions/${encodeURIComponent(id)}/telemetry`, {
+      query: { max_points: maxPoints },
+      signal,
+    });
+  }
+  getEvents(id: number, signal?: AbortSignal): Promise<SessionEvent[]> {
+    return this.request("GET", `/sessions/${encodeURIComponent(id)}/events`, { signal });
+  }
+  getViewer(id: number, signal?: AbortSignal): Promise<ViewerInfo> {
+    return this.request("GET", `/sessions/${encodeURIComponent(id)}/viewer`, { signal });
+  }
+}

@@ -1,0 +1,102 @@
+// Application context shared by the pages: API client, router, current user.
+
+import { ApiClient, browserTokenStore } from "./api";
+import { Router, type RouteMatch, type RouteParams } from "./router";
+import type { User } from "./types";
+
+export type RouteName =
+  | "login"
+  | "home"
+  | "patients"
+  | "patient"
+  | "sessions"
+  | "sessionNew"
+  | "session";
+
+export const ROUTES: ReadonlyArray<{ name: RouteName; pattern: string }> = [
+  { name: "login", pattern: "/login" },
+  { name: "home", pattern: "/" },
+  { name: "patients", pattern: "/patients" },
+  { name: "patient", pattern: "/patients/:id(\\d+)" },
+  { name: "sessions", pattern: "/sessions" },
+  { name: "sessionNew", pattern: "/sessions/new" },
+  { name: "session", pattern: "/sessions/:id(\\d+)" },
+];
+
+export interface PageContext {
+  app: App;
+  params: RouteParams;
+  query: URLSearchParams;
+  /** Aborted when the user leaves the page. */
+  signal: AbortSignal;
+  /** Run `fn` when the page is left (immediately if it already was). */
+  onCleanup(fn: () => void): void;
+  /** Set the document title (the app name is appended). */
+  setTitle(title: string): void;
+}
+
+export type PageFn = (root: HTMLElement, ctx: PageContext) => void | Promise<void>;
+
+/** Counters browser tests read (e.g. that live plots receive data). */
+export interface RehabDebug {
+  samplesReceived: number;
+}
+
+declare global {
+  interface Window {
+    __rehab: RehabDebug;
+  }
+}
+
+export class App {
+  readonly api: ApiClient;
+  readonly router: Router<RouteName>;
+  user: User | null = null;
+  private onRoute: (m: RouteMatch<RouteName> | null, url: string) => void;
+
+  constructor(onRoute: (m: RouteMatch<RouteName> | null, url: string) => void) {
+    this.onRoute = onRoute;
+    this.api = new ApiClient({
+      tokens: browserTokenStore(),
+      onUnauthorized: () => this.sessionExpired(),
+    });
+    this.router = new Router<RouteName>(ROUTES, (m, url) => this.onRoute(m, url));
+  }
+
+  get loggedIn(): boolean {
+    return this.api.tokens.get() !== null;
+  }
+
+  navigate(url: string, opts: { replace?: boolean } = {}): void {
+    this.router.navigate(url, opts);
+  }
+
+  /** The token is gone or rejected: back to the login page, then back here. */
+  sessionExpired(): void {
+    this.user = null;
+    const here = this.router.currentUrl();
+    if (here.startsWith("/login")) return;
+    // Defer so the failing call's own error handling finishes first.
+    queueMicrotask(() => this.navigate(loginUrl(here, true), { replace: true }));
+  }
+
+  logout(): void {
+    this.api.logout();
+    this.user = null;
+    this.navigate("/login", { replace: false });
+  }
+}
+
+export function loginUrl(next: string, expired = false): string {
+  const q = new URLSearchParams();
+  if (next && next !== "/" && !next.startsWith("/login")) q.set("next", next);
+  if (expired) q.set("expired", "1");
+  const s = q.toString();
+  return "/login" + (s ? `?${s}` : "");
+}
+
+/** Only same-site paths are followed after login (no open redirect). */
+export function safeNext(next: string | null): string {
+  if (!next || !next.startsWith("/") || next.startsWith("//") || next.startsWith("/login")) return "/patients";
+  return next;
+}

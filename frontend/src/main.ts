@@ -1,0 +1,153 @@
+import "uplot/dist/uPlot.min.css";
+import "./styles.css";
+
+import { App, loginUrl, type PageContext, type PageFn, type RouteName } from "./app";
+import { describeError } from "./api";
+import { h, setChildren } from "./dom";
+import type { RouteMatch } from "./router";
+import { loginPage } from "./pages/login";
+import { patientsPage } from "./pages/patients";
+import { patientPage } from "./pages/patient";
+import { sessionsPage } from "./pages/sessions";
+import { sessionNewPage } from "./pages/sessionNew";
+import { sessionPage } from "./pages/session";
+import { notFoundPage } from "./pages/notFound";
+
+window.__rehab = window.__rehab ?? { samplesReceived: 0 };
+
+const PAGES: Record<Exclude<RouteName, "home">, PageFn> = {
+  login: loginPage,
+  patients: patientsPage,
+  patient: patientPage,
+  sessions: sessionsPage,
+  sessionNew: sessionNewPage,
+  session: sessionPage,
+};
+
+const NAV: Array<{ href: string; label: string; routes: RouteName[] }> = [
+  { href: "/patients", label: "Patients", routes: ["patients", "patient"] },
+  { href: "/sessions", label: "Sessions", routes: ["sessions", "session"] },
+  { href: "/sessions/new", label: "New session", routes: ["sessionNew"] },
+];
+
+const rootEl = document.getElementById("app") as HTMLElement;
+const header = h("header", { class: "app-header" });
+const main = h("main", { id: "main", class: "app-main", tabindex: "-1" });
+const skip = h("a", { class: "skip-link", href: "#main", "data-external": "1" }, "Skip to content");
+setChildren(rootEl, skip, header, main);
+
+let cleanups: Array<() => void> = [];
+let abort: AbortController | null = null;
+let renderToken = 0;
+
+function runCleanups(): void {
+  const fns = cleanups;
+  cleanups = [];
+  for (const fn of fns) {
+    try {
+      fn();
+    } catch (e) {
+      console.error("cleanup failed", e);
+    }
+  }
+}
+
+function renderHeader(route: RouteName | null): void {
+  if (!app.loggedIn || route === "login") {
+    setChildren(header, h("div", { class: "brand" }, "Rehab dashboard"));
+    return;
+  }
+  const nav = h(
+    "nav",
+    { "aria-label": "Main" },
+    h(
+      "ul",
+      null,
+      NAV.map((n) =>
+        h(
+          "li",
+          null,
+          h("a", { href: n.href, "aria-current": route && n.routes.includes(route) ? "page" : null }, n.label),
+        ),
+      ),
+    ),
+  );
+  const u = app.user;
+  const who = h(
+    "div",
+    { class: "user", testid: "current-user" },
+    u ? h("span", { class: "user-name" }, u.full_name || u.username) : h("span", { class: "user-name" }, "…"),
+    u ? h("span", { class: `role role-${u.role}` }, u.role) : null,
+    h("button", { type: "button", class: "btn btn-ghost", testid: "logout", onclick: () => app.logout() }, "Log out"),
+  );
+  setChildren(header, h("a", { class: "brand", href: "/patients" }, "Rehab dashboard"), nav, who);
+}
+
+async function onRoute(match: RouteMatch<RouteName> | null, url: string): Promise<void> {
+  runCleanups();
+  abort?.abort();
+  const ac = new AbortController();
+  abort = ac;
+  const token = ++renderToken;
+
+  if (match?.name === "home") {
+    app.navigate(app.loggedIn ? "/patients" : "/login", { replace: true });
+    return;
+  }
+  if (!app.loggedIn && match?.name !== "login") {
+    app.navigate(loginUrl(url), { replace: true });
+    return;
+  }
+
+  const ctx: PageContext = {
+    app,
+    params: match?.params ?? {},
+    query: match?.query ?? new URLSearchParams(),
+    signal: ac.signal,
+    onCleanup(fn) {
+      if (ac.signal.aborted || token !== renderToken) fn();
+      else cleanups.push(fn);
+    },
+    setTitle(title) {
+      document.title = title ? `${title} · Rehab dashboard` : "Rehab dashboard";
+    },
+  };
+
+  // Who is logged in (once per token), for the header and roles.
+  if (app.loggedIn && !app.user && match?.name !== "login") {
+    renderHeader(match?.name ?? null);
+    setChildren(main, h("p", { class: "loading" }, "Loading…"));
+    try {
+      app.user = await app.api.me(ac.signal);
+    } catch (e) {
+      if (token !== renderToken) return;
+      if ((e as { status?: number }).status === 401) return; // redirected to /login
+      setChildren(
+        main,
+        h(
+          "div",
+          { class: "msg msg-error", role: "alert" },
+          `Could not load your account. ${describeError(e)}`,
+        ),
+        h("button", { type: "button", class: "btn", onclick: () => app.router.resolve() }, "Try again"),
+      );
+      return;
+    }
+    if (token !== renderToken) return;
+  }
+
+  renderHeader(match?.name ?? null);
+  const page = h("div", { class: "page" });
+  setChildren(main, page);
+  const fn = match ? PAGES[match.name as Exclude<RouteName, "home">] : notFoundPage;
+  try {
+    await fn(page, ctx);
+  } catch (e) {
+    if (ac.signal.aborted || (e instanceof Error && e.name === "AbortError")) return;
+    console.error(e);
+    setChildren(page, h("div", { class: "msg msg-error", role: "alert" }, describeError(e)));
+  }
+}
+
+const app = new App((m, url) => void onRoute(m, url));
+app.router.start();

@@ -1,0 +1,544 @@
+import type { PageContext } from "../app";
+import { ApiError, describeError } from "../api";
+import { FrameThrottle, RollingBuffer } from "../buffer";
+import { SessionCharts, thresholdsFromParams } from "../charts";
+import { h, messageBox, setChildren } from "../dom";
+import { CONNECTION_LABELS, LiveConnection, liveUrl, type ConnectionState } from "../live";
+import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
+import { displayParam, fieldsFromSchema, type FieldSpec } from "../params";
+import { SERIES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
+import { facts, statusBadge, table } from "../ui";
+import { fmt, formatDateTime, formatDuration, RAD_TO_DEG, sessionDurationSeconds } from "../units";
+
+export const LIVE_WINDOW_S = 20;
+const MAX_EVENTS_SHOWN = 200;
+
+export async function sessionPage(root: HTMLElement, ctx: PageContext): Promise<void> {
+  const id = Number(ctx.params.id);
+  ctx.setTitle(`Session ${id}`);
+  setChildren(root, h("p", { class: "loading" }, "Loading session…"));
+
+  let session: Session;
+  try {
+    session = await ctx.app.api.getSession(id, ctx.signal);
+  } catch (e) {
+    if (ctx.signal.aborted) return;
+    setChildren(
+      root,
+      h("h1", null, `Session #${id}`),
+      h(
+        "div",
+        { class: "msg msg-error", role: "alert" },
+        e instanceof ApiError && e.status === 404
+          ? "This session does not exist. Open it from the session list."
+          : `Could not load the session. ${describeError(e)}`,
+      ),
+      h("p", null, h("a", { href: "/sessions" }, "Back to sessions")),
+    );
+    return;
+  }
+
+  // Controller titles and parameter units (optional: the page works without them).
+  const controllerP: Promise<ControllerInfo | null> = ctx.app.api
+    .listControllers(ctx.signal)
+    .then((cs) => cs.find((c) => c.name === session.controller) ?? null)
+    .catch(() => null);
+
+  if (session.status === "running") await renderLive(root, ctx, session, controllerP);
+  else await renderReview(root, ctx, session, controllerP);
+}
+
+// ---------------------------------------------------------------- shared parts
+
+function sessionHeading(s: Session, ctl: ControllerInfo | null, statusEl: HTMLElement): HTMLElement {
+  return h(
+    "div",
+    { class: "session-head" },
+    h("p", { class: "crumbs" }, h("a", { href: "/sessions" }, "Sessions"), " / ", `#${s.id}`),
+    h(
+      "div",
+      { class: "page-head" },
+      h("h1", null, `Session #${s.id} `, statusEl),
+    ),
+    h(
+      "p",
+      { class: "session-sub" },
+      "Patient ",
+      h("a", { href: `/patients/${s.patient_id}` }, s.patient_code || `#${s.patient_id}`),
+      " · device ",
+      h("strong", null, s.device_id),
+      " · controller ",
+      h("strong", null, ctl?.title ? `${ctl.title} (${s.controller})` : s.controller),
+    ),
+  );
+}
+
+function eventRow(e: SessionEvent): HTMLElement {
+  const severe = e.kind === "safety_stop" || e.kind === "faulted" || e.kind === "watchdog";
+  let detail = e.message || "";
+  if (e.kind === "mode_changed" && e.data) {
+    const to = e.data["to"] ?? e.data["mode"] ?? e.data["new"];
+    if (to !== undefined && !detail) detail = `→ ${modeByKey(to).label}`;
+  }
+  return h(
+    "li",
+    { class: `event event-${e.kind}${severe ? " event-severe" : ""}`, "data-seq": String(e.seq) },
+    h("span", { class: "event-t" }, Number.isFinite(e.t) ? `${e.t.toFixed(1)} s` : "—"),
+    h("span", { class: `event-kind kind-${e.kind}` }, e.kind.replace(/_/g, " ")),
+    h("span", { class: "event-msg" }, detail),
+  );
+}
+
+class EventList {
+  readonly el: HTMLOListElement;
+  private seen = new Set<number>();
+  private count = 0;
+
+  constructor(private readonly newestFirst: boolean) {
+    this.el = h("ol", { class: "events", testid: "events-list", "aria-live": newestFirst ? "polite" : null });
+  }
+
+  add(e: SessionEvent): void {
+    if (e.seq >= 0) {
+      if (this.seen.has(e.seq)) return;
+      this.seen.add(e.seq);
+    }
+    const row = eventRow(e);
+    if (this.newestFirst) this.el.prepend(row);
+    else this.el.append(row);
+    this.count++;
+    while (this.el.children.length > MAX_EVENTS_SHOWN) {
+      (this.newestFirst ? this.el.lastElementChild : this.el.firstElementChild)?.remove();
+    }
+  }
+
+  get size(): number {
+    return this.count;
+  }
+}
+
+function setModeDisplay(el: HTMLElement, m: ModeInfo): void {
+  if (el.dataset.mode === m.key) return;
+  el.dataset.mode = m.key;
+  el.style.setProperty("--mode-color", m.color);
+  el.textContent = m.label;
+}
+
+// ---------------------------------------------------------------- live
+
+async function renderLive(
+  root: HTMLElement,
+  ctx: PageContext,
+  session: Session,
+  controllerP: Promise<ControllerInfo | null>,
+): Promise<void> {
+  const api = ctx.app.api;
+  const ctl = await controllerP;
+  if (ctx.signal.aborted) return;
+
+  const liveCleanups: Array<() => void> = [];
+  let ended = false;
+  const endLive = () => {
+    ended = true;
+    while (liveCleanups.length) {
+      try {
+        liveCleanups.pop()!();
+      } catch (e) {
+        console.error(e);
+      }
+    }
+  };
+  ctx.onCleanup(endLive);
+
+  const statusEl = statusBadge(session.status, "session-status");
+  const connEl = h("span", { class: "conn conn-connecting", testid: "connection-state", "data-state": "connecting", role: "status" }, CONNECTION_LABELS.connecting);
+  const stopBtn = h("button", { type: "button", class: "btn btn-danger btn-large", testid: "stop-session" }, "Stop session");
+  const stopMsg = messageBox("stop-session-error");
+  const modeEl = h("div", { class: "current-mode", testid: "current-mode", "aria-live": "polite", "data-mode": "" }, "Waiting for data…");
+  const elapsedEl = h("span", { testid: "session-elapsed" }, "—");
+  const samplesEl = h("span", { testid: "session-samples" }, "0");
+  const readouts = {
+    ref: h("dd", null, "—"),
+    theta: h("dd", null, "—"),
+    k: h("dd", null, "—"),
+    tpi: h("dd", null, "—"),
+    tau: h("dd", null, "—"),
+  };
+  const viewerBox = h("div", { class: "viewer" }, h("p", { class: "muted" }, "Loading the 3D view…"));
+  const events = new EventList(true);
+  const thresholds = thresholdsFromParams(session.params);
+  const charts = new SessionCharts({ live: true, windowSec: LIVE_WINDOW_S, thresholds });
+  liveCleanups.push(() => charts.destroy());
+
+  setChildren(
+    root,
+    h(
+      "div",
+      { class: "session-live" },
+      sessionHeading(session, ctl, statusEl),
+      h(
+        "div",
+        { class: "live-bar card" },
+        h("div", { class: "mode-box" }, h("div", { class: "label" }, "Current mode"), modeEl),
+        h(
+          "dl",
+          { class: "readouts" },
+          h("div", null, h("dt", null, "θ ref"), readouts.ref),
+          h("div", null, h("dt", null, "θ"), readouts.theta),
+          h("div", null, h("dt", null, "K"), readouts.k),
+          h("div", null, h("dt", null, "TPI"), readouts.tpi),
+          h("div", null, h("dt", null, "τ̂ human"), readouts.tau),
+          h("div", null, h("dt", null, "Elapsed"), h("dd", null, elapsedEl)),
+          h("div", null, h("dt", null, "Samples"), h("dd", null, samplesEl)),
+        ),
+        h("div", { class: "live-controls" }, h("div", { class: "conn-wrap" }, "Stream: ", connEl), stopBtn, stopMsg.el),
+      ),
+      h(
+        "div",
+        { class: "live-grid" },
+        h("section", { class: "card viewer-card", "aria-label": "3D view" }, h("h2", null, "3D view"), viewerBox),
+        h("section", { class: "card charts-card", "aria-label": `Live charts, last ${LIVE_WINDOW_S} s` }, h("h2", null, `Live — last ${LIVE_WINDOW_S} s`), charts.el),
+      ),
+      h("section", { class: "card", "aria-labelledby": "ev-title" }, h("h2", { id: "ev-title" }, "Events"), events.el),
+    ),
+  );
+  charts.mount();
+
+  // ---- 3D viewer ----
+  api
+    .getViewer(session.id, ctx.signal)
+    .then((v) => {
+      if (ended) return;
+      const frame = h("iframe", {
+        src: v.url,
+        title: `3D view of the arm, session ${session.id}`,
+        testid: "viewer-frame",
+        class: "viewer-frame",
+        loading: "eager",
+        referrerpolicy: "same-origin",
+      });
+      setChildren(viewerBox, frame);
+    })
+    .catch((e) => {
+      if (ended || ctx.signal.aborted) return;
+      setChildren(
+        viewerBox,
+        h("div", { class: "msg msg-error", role: "alert" }, `The 3D view is not available. ${describeError(e)}`),
+      );
+    });
+
+  // ---- events so far ----
+  api
+    .getEvents(session.id, ctx.signal)
+    .then((list) => {
+      if (!ended) for (const e of list) events.add(e);
+    })
+    .catch(() => {
+      /* live events still arrive; the list is best-effort */
+    });
+
+  // ---- data: backfill from the recording, then live ----
+  const buffer = new RollingBuffer(SERIES, LIVE_WINDOW_S, 32768);
+  let lastSeq = -1;
+  let missedBatches = 0;
+  let lastDataAt = 0;
+  let liveSamples = 0;
+  let connState: ConnectionState = "connecting";
+  let connDetail = "";
+
+  const draw = () => {
+    if (ended) return;
+    const t = buffer.times();
+    if (!t.length) return;
+    const last = buffer.lastT;
+    charts.update(t, (name) => buffer.column(name), [last - LIVE_WINDOW_S, last]);
+    setModeDisplay(modeEl, modeInfo(buffer.latest("mode")));
+    readouts.ref.textContent = `${fmt(buffer.latest("theta_ref") * RAD_TO_DEG)}°`;
+    readouts.theta.textContent = `${fmt(buffer.latest("theta") * RAD_TO_DEG)}°`;
+    readouts.k.textContent = `${fmt(buffer.latest("stiffness"))} N·m/rad`;
+    readouts.tpi.textContent = fmt(buffer.latest("tpi"), 2);
+    readouts.tau.textContent = `${fmt(buffer.latest("tau_h"), 2)} N·m`;
+    samplesEl.textContent = String(liveSamples);
+  };
+  const throttle = new FrameThrottle(() => requestAnimationFrame(draw), 50);
+  liveCleanups.push(() => throttle.dispose());
+
+  let backfilled = false;
+  const queue: LiveTelemetry[] = [];
+
+  const onMessage = (msg: LiveMessage) => {
+    if (ended) return;
+    if (msg.type === "telemetry") {
+      window.__rehab.samplesReceived += msg.t.length;
+      liveSamples += msg.t.length;
+      lastDataAt = performance.now();
+      if (msg.seq >= 0) {
+        if (lastSeq >= 0 && msg.seq > lastSeq + 1) missedBatches += msg.seq - lastSeq - 1;
+        if (msg.seq > lastSeq) lastSeq = msg.seq;
+      }
+      if (!backfilled) {
+        queue.push(msg);
+        return;
+      }
+      buffer.push(msg.t, msg.series);
+      throttle.request();
+    } else if (msg.type === "event") {
+      events.add(msg);
+      if (msg.kind === "mode_changed" && msg.data) {
+        const to = msg.data["to"] ?? msg.data["mode"];
+        if (to !== undefined && !buffer.length) setModeDisplay(modeEl, modeByKey(to));
+      }
+    } else if (msg.type === "status") {
+      setStatus(msg.status);
+      if (msg.status !== "running") void toReview(msg.status);
+    }
+  };
+
+  const showConn = () => {
+    let text = CONNECTION_LABELS[connState];
+    if (connState === "open") {
+      const quiet = lastDataAt ? (performance.now() - lastDataAt) / 1000 : Infinity;
+      if (quiet > 2) text = lastDataAt ? `Live — no data for ${Math.round(quiet)} s` : "Live — waiting for data";
+      if (missedBatches) text += ` (${missedBatches} batch${missedBatches > 1 ? "es" : ""} missed)`;
+    } else if (connDetail) {
+      text += ` ${connDetail}`;
+    }
+    if (connEl.textContent !== text) connEl.textContent = text;
+    connEl.dataset.state = connState;
+    connEl.className = `conn conn-${connState}`;
+  };
+
+  const conn = new LiveConnection(
+    () => {
+      const token = api.tokens.get();
+      return token ? liveUrl(window.location, session.id, token) : null;
+    },
+    {
+      onMessage,
+      onState: (state, d) => {
+        connState = state;
+        connDetail = state === "reconnecting" && d.retryInMs ? `(next try in ${Math.ceil(d.retryInMs / 1000)} s)` : "";
+        showConn();
+        if (state === "unauthorized") {
+          api.tokens.clear();
+          ctx.app.sessionExpired();
+        } else if (state === "not_found") {
+          stopMsg.error("The live stream does not know this session. Reload the page; if it persists, the session may have ended.");
+        }
+      },
+    },
+  );
+  liveCleanups.push(() => conn.stop());
+  conn.start();
+
+  const tick = window.setInterval(() => {
+    elapsedEl.textContent = formatDuration(sessionDurationSeconds(session.started_at, null));
+    showConn();
+  }, 1000);
+  elapsedEl.textContent = formatDuration(sessionDurationSeconds(session.started_at, null));
+  liveCleanups.push(() => window.clearInterval(tick));
+
+  // Fill the window with what was recorded before the page opened.
+  api
+    .getTelemetry(session.id, 2000, ctx.signal)
+    .then((tel) => {
+      if (ended || !tel?.t?.length) return;
+      const lastT = tel.t[tel.t.length - 1];
+      let i0 = 0;
+      while (i0 < tel.t.length && tel.t[i0] < lastT - LIVE_WINDOW_S) i0++;
+      const series: Record<string, number[]> = {};
+      for (const [k, v] of Object.entries(tel.series ?? {})) series[k] = v.slice(i0);
+      buffer.push(tel.t.slice(i0), series);
+    })
+    .catch(() => {
+      /* no backfill: the live stream fills the window */
+    })
+    .finally(() => {
+      if (ended) return;
+      backfilled = true;
+      for (const m of queue.splice(0)) buffer.push(m.t, m.series);
+      throttle.request();
+    });
+
+  // ---- stop ----
+  function setStatus(status: string): void {
+    statusEl.textContent = status;
+    statusEl.className = `badge badge-${status.replace(/[^a-z0-9_-]/gi, "")}`;
+  }
+
+  stopBtn.addEventListener("click", async () => {
+    stopBtn.disabled = true;
+    stopBtn.textContent = "Stopping…";
+    stopMsg.clear();
+    try {
+      const s = await api.stopSession(session.id);
+      if (ended) return;
+      setStatus(s.status);
+      if (s.status !== "running") void toReview(s.status, s);
+      else stopMsg.info("Stop requested; waiting for the device to confirm…");
+    } catch (e) {
+      if (ended) return;
+      stopBtn.disabled = false;
+      stopBtn.textContent = "Stop session";
+      stopMsg.error(
+        describeError(e, {
+          409: "The session is no longer running: reload the page to see its final state.",
+          504: "The runtime did not confirm the stop: press Stop again; if it still fails, use the device's emergency stop.",
+        }),
+      );
+    }
+  });
+
+  async function toReview(status: string, known?: Session): Promise<void> {
+    if (ended) return;
+    endLive();
+    let s: Session = known ?? { ...session, status };
+    if (!known) {
+      // The record may lag the stream by a moment: a few short tries for the final state.
+      for (let i = 0; i < 5; i++) {
+        try {
+          const fresh = await api.getSession(session.id, ctx.signal);
+          s = fresh;
+          if (fresh.status !== "running") break;
+        } catch {
+          break;
+        }
+        await new Promise((r) => setTimeout(r, 400));
+        if (ctx.signal.aborted) return;
+      }
+      if (s.status === "running") s = { ...s, status };
+    }
+    if (ctx.signal.aborted) return;
+    await renderReview(root, ctx, s, Promise.resolve(ctl));
+  }
+}
+
+// ---------------------------------------------------------------- review
+
+async function renderReview(
+  root: HTMLElement,
+  ctx: PageContext,
+  session: Session,
+  controllerP: Promise<ControllerInfo | null>,
+): Promise<void> {
+  const api = ctx.app.api;
+  const [ctl, telemetry, eventsRes] = await Promise.all([
+    controllerP,
+    api.getTelemetry(session.id, 2000, ctx.signal).then(
+      (t) => ({ ok: true as const, t }),
+      (e: unknown) => ({ ok: false as const, e }),
+    ),
+    api.getEvents(session.id, ctx.signal).then(
+      (list) => ({ ok: true as const, list }),
+      (e: unknown) => ({ ok: false as const, e }),
+    ),
+  ]);
+  if (ctx.signal.aborted) return;
+
+  const specs: FieldSpec[] = fieldsFromSchema(ctl?.params_schema);
+  const specBy = new Map(specs.map((s) => [s.name, s]));
+  const statusEl = statusBadge(session.status, "session-status");
+
+  const paramRows = Object.entries(session.params ?? {}).map(([k, v]) => {
+    const spec = specBy.get(k);
+    return [spec ? `${spec.label} (${k})` : k, displayParam(spec, v)] as [string, string];
+  });
+
+  const events = new EventList(false);
+  let eventsBlock: HTMLElement;
+  if (eventsRes.ok) {
+    for (const e of eventsRes.list) events.add(e);
+    eventsBlock = eventsRes.list.length ? events.el : h("p", { class: "muted" }, "No events were recorded.");
+  } else {
+    eventsBlock = h("div", { class: "msg msg-error", role: "alert" }, `Could not load the events. ${describeError(eventsRes.e)}`);
+  }
+
+  const severe = eventsRes.ok
+    ? [...eventsRes.list].reverse().find((e) => e.kind === "faulted" || e.kind === "safety_stop" || e.kind === "watchdog")
+    : undefined;
+  const banner =
+    session.status === "faulted"
+      ? h(
+          "div",
+          { class: "msg msg-error", role: "alert" },
+          `This session ended with a fault${severe?.message ? `: ${severe.message}` : ""}. Check the device before starting a new session.`,
+        )
+      : null;
+
+  const chartsBox = h("div", null);
+  const modeSummary = h("dl", { class: "facts mode-shares", testid: "mode-shares" });
+  const modeEl = h("div", { class: "current-mode", testid: "current-mode", "data-mode": "" }, "—");
+
+  setChildren(
+    root,
+    h(
+      "div",
+      { class: "session-review" },
+      sessionHeading(session, ctl, statusEl),
+      banner,
+      h(
+        "div",
+        { class: "review-grid" },
+        h(
+          "section",
+          { class: "card", "aria-labelledby": "facts-title" },
+          h("h2", { id: "facts-title" }, "Session facts"),
+          facts(
+            [
+              ["Status", session.status],
+              ["Patient", h("a", { href: `/patients/${session.patient_id}` }, session.patient_code || `#${session.patient_id}`)],
+              ["Device", session.device_id],
+              ["Controller", ctl?.title ? `${ctl.title} (${session.controller})` : session.controller],
+              ["Started", formatDateTime(session.started_at)],
+              ["Stopped", formatDateTime(session.stopped_at)],
+              ["Duration", formatDuration(sessionDurationSeconds(session.started_at, session.stopped_at))],
+              ["Samples", String(session.sample_count ?? 0)],
+            ],
+            "session-facts",
+          ),
+          h("div", { class: "actions" }, h("a", { class: "btn", href: `/sessions/new?patient_id=${session.patient_id}` }, "New session for this patient")),
+        ),
+        h(
+          "section",
+          { class: "card", "aria-labelledby": "params-title" },
+          h("h2", { id: "params-title" }, "Parameters"),
+          paramRows.length ? table("session-params", "Parameters", ["Parameter", "Value"], paramRows) : h("p", { class: "muted" }, "Defaults (none given)."),
+          h("h3", null, "Time in each mode"),
+          modeSummary,
+          h("div", { class: "mode-box mode-box-small" }, h("div", { class: "label" }, "Last mode"), modeEl),
+        ),
+      ),
+      h("section", { class: "card charts-card", "aria-labelledby": "rec-title" }, h("h2", { id: "rec-title" }, "Recorded data"), chartsBox),
+      h("section", { class: "card", "aria-labelledby": "ev-title" }, h("h2", { id: "ev-title" }, "Events"), eventsBlock),
+    ),
+  );
+
+  if (!telemetry.ok) {
+    setChildren(chartsBox, h("div", { class: "msg msg-error", role: "alert" }, `Could not load the recorded data. ${describeError(telemetry.e)}`));
+    return;
+  }
+  const tel = telemetry.t;
+  if (!tel?.t?.length) {
+    setChildren(chartsBox, h("p", { class: "muted" }, "No telemetry was recorded for this session."));
+    return;
+  }
+  const charts = new SessionCharts({ live: false, thresholds: thresholdsFromParams(session.params) });
+  ctx.onCleanup(() => charts.destroy());
+  setChildren(chartsBox, charts.el);
+  charts.mount();
+  charts.update(tel.t, (name) => tel.series?.[name]);
+  const mode = tel.series?.mode;
+  if (mode?.length) setModeDisplay(modeEl, modeInfo(mode[mode.length - 1]));
+  const shares = modeShares(charts.modeSegments);
+  setChildren(
+    modeSummary,
+    MODES.map((m) =>
+      h(
+        "div",
+        { class: "fact" },
+        h("dt", null, h("span", { class: "swatch", style: `background:${m.color}` }), ` ${m.label}`),
+        h("dd", null, shares.has(m.value) ? `${Math.round((shares.get(m.value) ?? 0) * 100)} %` : "0 %"),
+      ),
+    ),
+  );
+}

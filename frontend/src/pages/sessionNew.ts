@@ -1,0 +1,381 @@
+import type { PageContext } from "../app";
+import { ApiError, describeError } from "../api";
+import { h, messageBox, setChildren } from "../dom";
+import { checkParam, describeBounds, fieldsFromSchema, type FieldSpec } from "../params";
+import type { ControllerInfo, Device, Patient } from "../types";
+import { debounce, field, type Field } from "../ui";
+
+type ParamInput = HTMLInputElement | HTMLSelectElement;
+
+export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promise<void> {
+  ctx.setTitle("New session");
+  const api = ctx.app.api;
+  const wantedPatient = Number(ctx.query.get("patient_id")) || null;
+
+  const patientSearch = h("input", { type: "search", id: "ns-patient-search", placeholder: "Filter by code or name", autocomplete: "off" });
+  const patientSel = h("select", { id: "ns-patient", testid: "new-session-patient", required: true });
+  const patientField = field("Patient", patientSel);
+  const patientMsg = messageBox();
+
+  const deviceSel = h("select", { id: "ns-device", testid: "new-session-device", required: true });
+  const deviceField = field("Device", deviceSel, { hint: "Only online devices can be used." });
+  const deviceInfo = h("div", { class: "device-info muted", testid: "new-session-device-info", "aria-live": "polite" });
+  const deviceRefresh = h("button", { type: "button", class: "btn btn-small" }, "Refresh devices");
+  const deviceMsg = messageBox();
+
+  const controllerSel = h("select", { id: "ns-controller", testid: "new-session-controller", required: true });
+  const controllerField = field("Controller", controllerSel);
+  const controllerDesc = h("div", { class: "muted" });
+  const controllerMsg = messageBox();
+
+  const paramsBox = h("fieldset", { class: "params", testid: "params-form" }, h("legend", null, "Parameters"));
+  const startBtn = h("button", { type: "submit", class: "btn btn-primary btn-large", testid: "start-session" }, "Start session");
+  const startMsg = messageBox("start-session-error");
+
+  const form = h(
+    "form",
+    { class: "card new-session", novalidate: true, "aria-labelledby": "ns-title" },
+    h("h1", { id: "ns-title" }, "New therapy session"),
+    h(
+      "section",
+      { class: "ns-step", "aria-label": "Patient" },
+      h("div", { class: "field" }, h("label", { for: "ns-patient-search" }, "Find patient"), patientSearch),
+      patientField.wrap,
+      patientMsg.el,
+    ),
+    h("section", { class: "ns-step", "aria-label": "Device" }, deviceField.wrap, deviceInfo, h("div", null, deviceRefresh), deviceMsg.el),
+    h("section", { class: "ns-step", "aria-label": "Controller" }, controllerField.wrap, controllerDesc, controllerMsg.el),
+    paramsBox,
+    startMsg.el,
+    h("div", { class: "actions" }, startBtn),
+  );
+  setChildren(root, form);
+
+  // ---- state ----
+  let patients: Patient[] = [];
+  let devices: Device[] = [];
+  let controllers: ControllerInfo[] = [];
+  let specs: FieldSpec[] = [];
+  let paramFields: Array<{ spec: FieldSpec; f: Field<ParamInput> }> = [];
+
+  // ---- patients ----
+  const fillPatients = (keep: string) => {
+    setChildren(
+      patientSel,
+      h("option", { value: "" }, patients.length ? "— choose a patient —" : "— no patient found —"),
+      patients.map((p) => h("option", { value: String(p.id) }, `${p.code} — ${p.full_name}`)),
+    );
+    if (keep && patients.some((p) => String(p.id) === keep)) patientSel.value = keep;
+  };
+  const loadPatients = async (q: string) => {
+    try {
+      const page = await api.listPatients({ q: q || undefined, limit: 200 }, ctx.signal);
+      patients = page.items;
+      const keep = patientSel.value || (wantedPatient ? String(wantedPatient) : "");
+      if (wantedPatient && !q && !patients.some((p) => p.id === wantedPatient)) {
+        try {
+          patients.unshift(await api.getPatient(wantedPatient, ctx.signal));
+        } catch {
+          /* not found: just not preselected */
+        }
+      }
+      fillPatients(keep);
+      patientMsg.clear();
+      if (page.total > page.items.length) patientMsg.info(`Showing ${page.items.length} of ${page.total} patients; type to filter.`);
+    } catch (e) {
+      if (ctx.signal.aborted) return;
+      patientMsg.error(`Could not load the patients. ${describeError(e)}`);
+    }
+  };
+  const onPatientSearch = debounce(() => void loadPatients(patientSearch.value.trim()), 250);
+  patientSearch.addEventListener("input", onPatientSearch);
+  ctx.onCleanup(onPatientSearch.cancel);
+
+  // ---- devices ----
+  const selectedDevice = () => devices.find((d) => d.device_id === deviceSel.value) ?? null;
+  const showDeviceInfo = () => {
+    const d = selectedDevice();
+    if (!d) {
+      deviceInfo.textContent = devices.length ? "" : "No device is registered. Start a device (simulator or hardware) and refresh.";
+      return;
+    }
+    const info = Object.entries(d.info ?? {})
+      .filter(([, v]) => typeof v === "string" || typeof v === "number")
+      .slice(0, 6)
+      .map(([k, v]) => `${k}: ${v}`)
+      .join(" · ");
+    deviceInfo.textContent = `${d.kind} · ${d.online ? "online" : "offline"} · status: ${d.status}${info ? " · " + info : ""}`;
+  };
+  const fillDevices = () => {
+    const keep = deviceSel.value;
+    const online = devices.filter((d) => d.online);
+    setChildren(
+      deviceSel,
+      h("option", { value: "" }, online.length ? "— choose a device —" : "— no device online —"),
+      devices.map((d) => {
+        const o = h("option", { value: d.device_id }, `${d.device_id} (${d.kind}) — ${d.online ? d.status : "offline"}`);
+        o.disabled = !d.online;
+        return o;
+      }),
+    );
+    if (keep && online.some((d) => d.device_id === keep)) deviceSel.value = keep;
+    else if (online.length === 1 || (!keep && online.length)) deviceSel.value = online[0].device_id;
+    showDeviceInfo();
+  };
+  const loadDevices = async () => {
+    deviceRefresh.disabled = true;
+    try {
+      devices = await api.listDevices(ctx.signal);
+      deviceMsg.clear();
+      fillDevices();
+      if (!devices.some((d) => d.online)) deviceMsg.info("No device is online. Start a device (simulator or hardware), then refresh.");
+    } catch (e) {
+      if (ctx.signal.aborted) return;
+      deviceMsg.error(`Could not load the devices. ${describeError(e)}`);
+    } finally {
+      deviceRefresh.disabled = false;
+    }
+  };
+  deviceRefresh.addEventListener("click", () => void loadDevices().then(fillControllers));
+
+  // ---- controllers & params ----
+  const fillControllers = () => {
+    const d = selectedDevice();
+    const keep = controllerSel.value;
+    const usable = d ? controllers.filter((c) => !c.device_kinds?.length || c.device_kinds.includes(d.kind)) : controllers;
+    setChildren(
+      controllerSel,
+      usable.length ? null : h("option", { value: "" }, d ? `— no controller for ${d.kind} —` : "— no controller —"),
+      usable.map((c) => h("option", { value: c.name }, c.title ? `${c.title} (${c.name})` : c.name)),
+    );
+    if (keep && usable.some((c) => c.name === keep)) controllerSel.value = keep;
+    buildParams();
+  };
+
+  const buildParams = () => {
+    const c = controllers.find((x) => x.name === controllerSel.value);
+    controllerDesc.textContent = c
+      ? c.device_kinds?.length
+        ? `For devices: ${c.device_kinds.join(", ")}.`
+        : ""
+      : "";
+    // keep values the user typed when switching back and forth between controllers
+    const typed = new Map(paramFields.map(({ spec, f }) => [spec.name, readRaw(f.input)]));
+    specs = fieldsFromSchema(c?.params_schema);
+    paramFields = specs.map((spec) => {
+      const f = paramField(spec);
+      const prev = typed.get(spec.name);
+      if (prev !== undefined) writeRaw(f.input, prev);
+      return { spec, f };
+    });
+    setChildren(
+      paramsBox,
+      h("legend", null, "Parameters"),
+      paramFields.length
+        ? h("div", { class: "grid-2" }, paramFields.map(({ f }) => f.wrap))
+        : h("p", { class: "muted" }, c ? "This controller has no parameters." : "Choose a controller to see its parameters."),
+      paramFields.length
+        ? h("div", { class: "actions" }, h("button", { type: "button", class: "btn btn-small", onclick: resetDefaults }, "Reset to defaults"))
+        : null,
+    );
+  };
+
+  const resetDefaults = () => {
+    for (const { spec, f } of paramFields) {
+      writeRaw(f.input, spec.kind === "boolean" ? Boolean(spec.default) : spec.default === null ? "" : String(spec.default));
+      f.setError(null);
+    }
+  };
+
+  const validateOne = (spec: FieldSpec, f: Field<ParamInput>) => {
+    const input = f.input;
+    if (input instanceof HTMLInputElement && input.type === "number" && input.validity.badInput) {
+      const msg = `${spec.label} must be a number.`;
+      f.setError(msg);
+      return { ok: false as const, error: msg };
+    }
+    const r = checkParam(spec, readRaw(input));
+    f.setError(r.ok ? null : r.error);
+    return r;
+  };
+
+  function paramField(spec: FieldSpec): Field<ParamInput> {
+    let input: ParamInput;
+    const testid = `param-${spec.name}`;
+    if (spec.kind === "boolean") {
+      input = h("input", { type: "checkbox", name: spec.name, testid });
+      input.checked = Boolean(spec.default);
+    } else if (spec.kind === "enum") {
+      input = h("select", { name: spec.name, testid }, spec.options.map((o) => h("option", { value: String(o) }, String(o))));
+      if (spec.default !== null) input.value = String(spec.default);
+    } else if (spec.kind === "string") {
+      input = h("input", { type: "text", name: spec.name, testid, value: spec.default === null ? "" : String(spec.default) });
+    } else {
+      input = h("input", {
+        type: "number",
+        name: spec.name,
+        testid,
+        step: spec.kind === "integer" ? "1" : "any",
+        min: spec.minimum ?? spec.exclusiveMinimum,
+        max: spec.maximum ?? spec.exclusiveMaximum,
+        inputmode: spec.kind === "integer" ? "numeric" : "decimal",
+        value: spec.default === null ? "" : String(spec.default),
+        required: spec.required,
+      });
+    }
+    const bounds = describeBounds(spec);
+    const hintParts = [
+      spec.description,
+      bounds ? `Allowed: ${bounds}.` : "",
+      spec.default !== null && spec.kind !== "boolean" ? `Default: ${spec.default}${spec.unit ? ` ${spec.unit}` : ""}.` : "",
+    ].filter(Boolean);
+    const label = h("span", null, spec.label, h("span", { class: "param-name" }, ` ${spec.name}`));
+    const f = field(label, input, { unit: spec.unit || undefined, hint: hintParts.join(" ") || undefined });
+    if (spec.kind === "boolean") f.wrap.classList.add("field-check");
+    input.addEventListener("change", () => validateOne(spec, f));
+    input.addEventListener("input", () => {
+      if (f.wrap.classList.contains("has-error")) validateOne(spec, f);
+    });
+    return f;
+  }
+
+  deviceSel.addEventListener("change", () => {
+    showDeviceInfo();
+    fillControllers();
+    deviceField.setError(null);
+  });
+  controllerSel.addEventListener("change", () => {
+    buildParams();
+    controllerField.setError(null);
+  });
+  patientSel.addEventListener("change", () => patientField.setError(null));
+
+  const loadControllers = async () => {
+    try {
+      controllers = await api.listControllers(ctx.signal);
+      controllerMsg.clear();
+    } catch (e) {
+      if (ctx.signal.aborted) return;
+      controllerMsg.error(`Could not load the controllers. ${describeError(e)}`);
+    }
+  };
+
+  // ---- start ----
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    startMsg.clear();
+    const problems: string[] = [];
+    let firstBad: HTMLElement | null = null;
+    const bad = (el: HTMLElement, text: string) => {
+      problems.push(text);
+      firstBad = firstBad ?? el;
+    };
+    const pid = Number(patientSel.value);
+    if (!pid) {
+      patientField.setError("Choose the patient.");
+      bad(patientSel, "choose a patient");
+    }
+    const dev = selectedDevice();
+    if (!dev) {
+      deviceField.setError("Choose an online device.");
+      bad(deviceSel, "choose a device");
+    } else if (!dev.online) {
+      deviceField.setError("This device is offline: start it or choose another one.");
+      bad(deviceSel, "the device is offline");
+    }
+    const ctl = controllers.find((c) => c.name === controllerSel.value);
+    if (!ctl) {
+      controllerField.setError("Choose a controller.");
+      bad(controllerSel, "choose a controller");
+    }
+    const params: Record<string, unknown> = {};
+    for (const { spec, f } of paramFields) {
+      const r = validateOne(spec, f);
+      if (!r.ok) bad(f.input, r.error);
+      else if (!("omit" in r && r.omit)) params[spec.name] = r.value;
+    }
+    if (problems.length) {
+      startMsg.error(`Not started: ${problems.join("; ")}. Correct the highlighted fields, then press Start again.`);
+      (firstBad as HTMLElement | null)?.focus();
+      return;
+    }
+
+    startBtn.disabled = true;
+    startBtn.textContent = "Starting…";
+    startMsg.info("Starting the session on the device…");
+    try {
+      const s = await api.createSession({ patient_id: pid, device_id: dev!.device_id, controller: ctl!.name, params });
+      ctx.app.navigate(`/sessions/${s.id}`);
+    } catch (e) {
+      if (ctx.signal.aborted) return;
+      startMsg.clear();
+      if (e instanceof ApiError) handleStartError(e);
+      else startMsg.error(describeError(e));
+    } finally {
+      startBtn.disabled = false;
+      startBtn.textContent = "Start session";
+    }
+  });
+
+  function handleStartError(e: ApiError): void {
+    const names = new Set(paramFields.map((p) => p.spec.name));
+    let placed = 0;
+    if (e.status === 422) {
+      for (const fe of e.fieldErrors) {
+        const name = fe.path.find((p) => typeof p === "string" && names.has(p)) as string | undefined;
+        const pf = name ? paramFields.find((p) => p.spec.name === name) : undefined;
+        if (pf) {
+          pf.f.setError(fe.message);
+          placed++;
+        } else if (fe.field === "patient_id") {
+          patientField.setError(fe.message);
+          placed++;
+        } else if (fe.field === "device_id") {
+          deviceField.setError(fe.message);
+          placed++;
+        } else if (fe.field === "controller") {
+          controllerField.setError(fe.message);
+          placed++;
+        }
+      }
+      // A plain-text 422 that names a parameter goes next to that field as well.
+      if (!e.fieldErrors.length) {
+        for (const p of paramFields) {
+          if (new RegExp(`\\b${p.spec.name}\\b`).test(e.message)) {
+            p.f.setError(e.message);
+            placed++;
+          }
+        }
+      }
+      const first = paramsBox.querySelector("[aria-invalid=true]") as HTMLElement | null;
+      first?.focus();
+      startMsg.error(
+        placed
+          ? `The server refused a value: ${e.message}. Correct the highlighted field and press Start again.`
+          : describeError(e),
+      );
+      return;
+    }
+    const hints: Record<number, string> = {
+      404: "The patient or device no longer exists: reload the page and choose again.",
+      409: "The device is offline or already running a session: stop that session, or choose another device, then try again.",
+      504: "The device's control runtime did not answer in time: check that it is running, then press Start again.",
+    };
+    startMsg.error(describeError(e, hints));
+    if (e.status === 404 || e.status === 409) void loadDevices().then(fillControllers);
+  }
+
+  await Promise.all([loadPatients(""), loadDevices(), loadControllers()]);
+  if (ctx.signal.aborted) return;
+  fillControllers();
+}
+
+function readRaw(input: ParamInput): string | boolean {
+  if (input instanceof HTMLInputElement && input.type === "checkbox") return input.checked;
+  return input.value;
+}
+
+function writeRaw(input: ParamInput, v: string | boolean): void {
+  if (input instanceof HTMLInputElement && input.type === "checkbox") input.checked = Boolean(v);
+  else input.value = String(v);
+}

@@ -1,0 +1,175 @@
+// Types of the backend's REST resources and live WebSocket messages (API /api/v1).
+// These mirror the backend contract; keep them in one place so a change shows up
+// as a type error everywhere it matters.
+
+export type Role = "admin" | "clinician" | "therapist";
+
+export interface User {
+  id: number;
+  username: string;
+  full_name: string;
+  role: Role | string;
+}
+
+export interface TokenResponse {
+  access_token: string;
+  token_type: string;
+}
+
+export type AffectedSide = "left" | "right";
+
+export interface Patient {
+  id: number;
+  code: string;
+  full_name: string;
+  birth_year: number | null;
+  height_m: number;
+  mass_kg: number;
+  forearm_length_m: number;
+  affected_side: AffectedSide;
+  notes: string | null;
+  created_at: string;
+}
+
+export interface PatientCreate {
+  code: string;
+  full_name: string;
+  birth_year?: number | null;
+  height_m: number;
+  mass_kg: number;
+  forearm_length_m: number;
+  affected_side: AffectedSide;
+  notes?: string | null;
+}
+
+export interface Page<T> {
+  items: T[];
+  total: number;
+}
+
+export interface Device {
+  device_id: string;
+  kind: string;
+  online: boolean;
+  status: string;
+  info: Record<string, unknown>;
+}
+
+/** One property of a controller's parameter JSON Schema (with the custom `unit` key). */
+export interface ParamProperty {
+  type?: "number" | "integer" | "boolean" | "string" | Array<string>;
+  title?: string;
+  description?: string;
+  default?: unknown;
+  minimum?: number;
+  maximum?: number;
+  exclusiveMinimum?: number;
+  exclusiveMaximum?: number;
+  enum?: Array<string | number>;
+  unit?: string;
+  multipleOf?: number;
+}
+
+export interface ParamsSchema {
+  type?: string;
+  title?: string;
+  properties?: Record<string, ParamProperty>;
+  required?: string[];
+}
+
+export interface ControllerInfo {
+  name: string;
+  title: string;
+  device_kinds: string[];
+  params_schema: ParamsSchema;
+}
+
+export type SessionStatus = "running" | "stopped" | "faulted";
+
+export interface Session {
+  id: number;
+  patient_id: number;
+  patient_code: string;
+  device_id: string;
+  controller: string;
+  params: Record<string, unknown>;
+  status: SessionStatus | string;
+  started_at: string;
+  stopped_at: string | null;
+  sample_count: number;
+}
+
+export interface SessionCreate {
+  patient_id: number;
+  device_id: string;
+  controller: string;
+  params: Record<string, unknown>;
+}
+
+export interface Telemetry {
+  t: number[];
+  series: Record<string, number[]>;
+}
+
+export type EventKind =
+  | "started"
+  | "stopped"
+  | "mode_changed"
+  | "params_changed"
+  | "safety_stop"
+  | "watchdog"
+  | "faulted"
+  | string;
+
+export interface SessionEvent {
+  seq: number;
+  t: number;
+  kind: EventKind;
+  message: string;
+  data: Record<string, unknown> | null;
+}
+
+export interface ViewerInfo {
+  url: string;
+}
+
+// ---- live WebSocket messages (/api/v1/sessions/{id}/live?token=...) ----
+
+export interface LiveTelemetry {
+  type: "telemetry";
+  seq: number;
+  t: number[];
+  series: Record<string, number[]>;
+}
+
+export interface LiveEvent extends SessionEvent {
+  type: "event";
+}
+
+export interface LiveStatus {
+  type: "status";
+  status: SessionStatus | string;
+}
+
+export type LiveMessage = LiveTelemetry | LiveEvent | LiveStatus;
+
+/** Close codes the live endpoint uses. */
+export const CLOSE_BAD_TOKEN = 4401;
+export const CLOSE_UNKNOWN_SESSION = 4404;
+
+/** Telemetry series the dashboard plots (SI units in data). */
+export const SERIES = [
+  "theta_ref",
+  "theta",
+  "theta_compliant",
+  "stiffness",
+  "stiffness_setpoint",
+  "K_d",
+  "tpi",
+  "mode",
+  "tau_h",
+  "motor_torque",
+  "emg_biceps",
+  "emg_triceps",
+] as const;
+export type SeriesName = (typeof SERIES)[number];

@@ -1,0 +1,138 @@
+// Small reusable pieces: labelled fields with error slots, tables, pagers.
+
+import { h, uid } from "./dom";
+import type { Session } from "./types";
+import { formatDateTime, formatDuration, sessionDurationSeconds } from "./units";
+import { badge } from "./dom";
+
+export interface Field<E extends HTMLElement = HTMLElement> {
+  wrap: HTMLDivElement;
+  input: E;
+  setError(text: string | null): void;
+}
+
+/** A label + control + hint + error message, wired with for/aria-describedby/aria-invalid. */
+export function field<E extends HTMLInputElement | HTMLSelectElement | HTMLTextAreaElement>(
+  labelText: string | Node,
+  input: E,
+  opts: { hint?: string | Node; unit?: string } = {},
+): Field<E> {
+  if (!input.id) input.id = uid("field");
+  const hintId = `${input.id}-hint`;
+  const errId = `${input.id}-error`;
+  const err = h("div", { class: "field-error", id: errId, role: "alert" });
+  err.hidden = true;
+  const hint = opts.hint ? h("div", { class: "hint", id: hintId }, opts.hint) : null;
+  const describedBy = [hint ? hintId : null, errId].filter(Boolean).join(" ");
+  input.setAttribute("aria-describedby", describedBy);
+  const control = opts.unit
+    ? h("div", { class: "with-unit" }, input, h("span", { class: "unit", "aria-hidden": "true" }, opts.unit))
+    : input;
+  const wrap = h("div", { class: "field" }, h("label", { for: input.id }, labelText), control, hint, err);
+  return {
+    wrap,
+    input,
+    setError(text) {
+      if (text) {
+        err.hidden = false;
+        err.textContent = text;
+        input.setAttribute("aria-invalid", "true");
+        wrap.classList.add("has-error");
+      } else {
+        err.hidden = true;
+        err.textContent = "";
+        input.removeAttribute("aria-invalid");
+        wrap.classList.remove("has-error");
+      }
+    },
+  };
+}
+
+export function table(
+  testid: string,
+  caption: string,
+  headers: string[],
+  rows: Array<Array<Node | string>>,
+  empty = "Nothing to show.",
+): HTMLElement {
+  const t = h(
+    "table",
+    { class: "table", testid },
+    h("caption", { class: "sr-only" }, caption),
+    h("thead", null, h("tr", null, headers.map((x) => h("th", { scope: "col" }, x)))),
+    h(
+      "tbody",
+      null,
+      rows.length
+        ? rows.map((r) => h("tr", null, r.map((c) => h("td", null, c))))
+        : h("tr", { class: "empty" }, h("td", { colspan: String(headers.length) }, empty)),
+    ),
+  );
+  return h("div", { class: "table-wrap" }, t);
+}
+
+/** "Showing 1–50 of 120" with Previous / Next buttons. */
+export function pager(total: number, offset: number, limit: number, go: (offset: number) => void): HTMLElement {
+  const from = total ? offset + 1 : 0;
+  const to = Math.min(total, offset + limit);
+  const prev = h("button", { type: "button", class: "btn btn-small", onclick: () => go(Math.max(0, offset - limit)) }, "Previous");
+  const next = h("button", { type: "button", class: "btn btn-small", onclick: () => go(offset + limit) }, "Next");
+  prev.disabled = offset <= 0;
+  next.disabled = offset + limit >= total;
+  return h(
+    "div",
+    { class: "pager" },
+    h("span", { class: "muted" }, `Showing ${from}–${to} of ${total}`),
+    total > limit ? h("span", { class: "pager-buttons" }, prev, next) : null,
+  );
+}
+
+export function statusBadge(status: string, testid?: string): HTMLElement {
+  return badge(status, status, testid);
+}
+
+/** Rows of a session history table (shared by /sessions and /patients/{id}). */
+export function sessionRows(items: Session[], showPatient = true): Array<Array<Node | string>> {
+  return items.map((s) => {
+    const row: Array<Node | string> = [h("a", { href: `/sessions/${s.id}` }, `#${s.id}`)];
+    if (showPatient) row.push(h("a", { href: `/patients/${s.patient_id}` }, s.patient_code || `#${s.patient_id}`));
+    row.push(
+      s.device_id,
+      s.controller,
+      formatDateTime(s.started_at),
+      formatDuration(sessionDurationSeconds(s.started_at, s.stopped_at)),
+      statusBadge(s.status),
+      h("a", { href: `/sessions/${s.id}`, "aria-label": `Open session ${s.id}` }, s.status === "running" ? "Watch live" : "Review"),
+    );
+    return row;
+  });
+}
+
+export const SESSION_HEADERS_WITH_PATIENT = ["Session", "Patient", "Device", "Controller", "Started", "Duration", "Status", ""];
+export const SESSION_HEADERS = ["Session", "Device", "Controller", "Started", "Duration", "Status", ""];
+
+/** Debounce for search boxes. */
+export function debounce<A extends unknown[]>(fn: (...a: A) => void, ms: number): ((...a: A) => void) & { cancel(): void } {
+  let t: ReturnType<typeof setTimeout> | null = null;
+  const d = (...a: A) => {
+    if (t) clearTimeout(t);
+    t = setTimeout(() => {
+      t = null;
+      fn(...a);
+    }, ms);
+  };
+  d.cancel = () => {
+    if (t) clearTimeout(t);
+    t = null;
+  };
+  return d;
+}
+
+export function facts(rows: Array<[string, Node | string]>, testid?: string): HTMLElement {
+  return h(
+    "dl",
+    { class: "facts", testid: testid ?? null },
+    rows.map(([k, v]) => h("div", { class: "fact" }, h("dt", null, k), h("dd", null, v))),
+  );
+}
+
