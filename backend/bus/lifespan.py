@@ -26,7 +26,10 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
         return
     hub = LiveHub()
     hub.bind(asyncio.get_running_loop())
-    bridge = await asyncio.to_thread(BusBridge, settings.zenoh_listen, "", settings.zenoh_mode)
+    # Embedded default: the backend listens and everyone connects to it. Behind a router (compose), the
+    # backend connects to the router like the other processes.
+    connect = "" if settings.zenoh_connect == settings.zenoh_listen else settings.zenoh_connect
+    bridge = await asyncio.to_thread(BusBridge, settings.zenoh_listen, connect, settings.zenoh_mode)
     recorder = Recorder(app.state.sessionmaker, fetch_spool=bridge.fetch_spool)
     recorder.start()
     viewer = ViewerService(settings.viewer_port) if settings.viewer_enabled else None
