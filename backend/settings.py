@@ -27,12 +27,16 @@ class Settings(BaseSettings):
     secret_key: str = DEFAULT_SECRET  # signs access tokens
     access_token_minutes: int = 480
     demo_password: str = ""  # demo clinic password; generated and printed when empty
+    demo_clinic: bool = True  # seed the demo clinic at start-up when the database has no users
+    auto_migrate: bool = True  # run `alembic upgrade head` at backend start-up
     cors_origins: list[str] = []
 
     zenoh_listen: str = "tcp/127.0.0.1:7447"  # the backend's session listens here (embedded default)
     zenoh_connect: str = "tcp/127.0.0.1:7447"  # runtimes and device nodes connect here
     zenoh_mode: Literal["peer", "client"] = "peer"
 
+    bus_enabled: bool = True  # the backend's Zenoh session, recorder and live hub (off in pure API tests)
+    viewer_enabled: bool = True
     viewer_port: int = 8081  # viser listens on 127.0.0.1 only; the backend proxies it
     runtime_timeout_s: float = 3.0  # how long the backend waits for a runtime's answer
     device_ids: str = "pvsed-1"  # devices the launcher starts simulators and runtimes for

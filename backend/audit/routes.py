@@ -1,0 +1,30 @@
+"""``/api/v1/audit`` (admin): read the audit log, newest first."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Query
+
+from backend.audit import service
+from backend.audit.schemas import AuditEntry, AuditPage
+from backend.deps import AdminUser, DbSession
+
+router = APIRouter(prefix="/audit", tags=["audit"])
+
+
+@router.get("", response_model=AuditPage)
+def list_audit(
+    db: DbSession,
+    _admin: AdminUser,
+    entity: str | None = None,
+    entity_id: str | None = None,
+    user_id: int | None = None,
+    action: str | None = None,
+    offset: Annotated[int, Query(ge=0)] = 0,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+) -> AuditPage:
+    rows, total = service.list_entries(
+        db, entity=entity, entity_id=entity_id, user_id=user_id, action=action, offset=offset, limit=limit
+    )
+    return AuditPage(items=[AuditEntry.model_validate(r) for r in rows], total=total)

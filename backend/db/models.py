@@ -1,0 +1,168 @@
+"""The whole relational schema. Every component imports its tables from here; migrations mirror this file.
+
+Conventions: integer surrogate keys, timezone-aware UTC datetimes (``backend.db.utcnow``), SI units in column
+names (``_m``, ``_kg``, ``_rad``, ``t`` in seconds), JSON columns through ``sqlalchemy.JSON`` (so they work on
+SQLite and PostgreSQL). JSON values are not change-tracked in place: assign a new dict/list to update one.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Final
+
+from sqlalchemy import (
+    CheckConstraint,
+    Float,
+    ForeignKey,
+    Index,
+    LargeBinary,
+    String,
+    Text,
+    UniqueConstraint,
+    event,
+)
+from sqlalchemy.orm import Mapped, Session, mapped_column, relationship
+
+from backend.db.base import Base, utcnow
+
+ROLES: Final = ("admin", "clinician", "therapist")
+SIDES: Final = ("left", "right")
+SESSION_STATUSES: Final = ("starting", "running", "paused", "stopped", "faulted")
+
+
+def _in(column: str, values: tuple[str, ...]) -> str:
+    return f"{column} IN ({', '.join(repr(v) for v in values)})"
+
+
+class User(Base):
+    __tablename__ = "users"
+    __table_args__ = (CheckConstraint(_in("role", ROLES), name="role"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    username: Mapped[str] = mapped_column(String(64), unique=True)
+    full_name: Mapped[str] = mapped_column(String(200), default="")
+    role: Mapped[str] = mapped_column(String(16))  # one of ROLES
+    password_hash: Mapped[str] = mapped_column(String(255))
+    is_active: Mapped[bool] = mapped_column(default=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    def __repr__(self) -> str:
+        return f"User(id={self.id!r}, username={self.username!r}, role={self.role!r})"
+
+
+class Patient(Base):
+    __tablename__ = "patients"
+    __table_args__ = (CheckConstraint(_in("affected_side", SIDES), name="affected_side"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    code: Mapped[str] = mapped_column(String(32), unique=True)  # pseudonymous, e.g. "P-0001"
+    full_name: Mapped[str] = mapped_column(String(200))
+    birth_year: Mapped[int | None]
+    height_m: Mapped[float] = mapped_column(Float)
+    mass_kg: Mapped[float] = mapped_column(Float)
+    forearm_length_m: Mapped[float] = mapped_column(Float)  # forearm-and-hand length, elbow to fingertip
+    affected_side: Mapped[str] = mapped_column(String(8))  # "left" | "right"
+    rom_min_rad: Mapped[float | None] = mapped_column(Float)  # range-of-motion limits of the affected joint
+    rom_max_rad: Mapped[float | None] = mapped_column(Float)
+    notes: Mapped[str] = mapped_column(Text, default="")
+    archived: Mapped[bool] = mapped_column(default=False)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(default=utcnow, onupdate=utcnow)
+
+    def __repr__(self) -> str:
+        return f"Patient(id={self.id!r}, code={self.code!r})"
+
+
+class TherapySession(Base):
+    """One therapy session of a patient on a device, run by a controller with parameters."""
+
+    __tablename__ = "sessions"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    patient_id: Mapped[int] = mapped_column(ForeignKey("patients.id", ondelete="RESTRICT"), index=True)
+    device_id: Mapped[str] = mapped_column(String(64), index=True)
+    controller: Mapped[str] = mapped_column(String(64))
+    params: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    status: Mapped[str] = mapped_column(String(16), default="starting")  # one of SESSION_STATUSES
+    created_by_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="RESTRICT"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    started_at: Mapped[datetime | None]
+    stopped_at: Mapped[datetime | None]
+    sample_count: Mapped[int] = mapped_column(default=0)
+    last_seq: Mapped[int] = mapped_column(default=-1)  # last telemetry batch seq recorded
+    fault_reason: Mapped[str] = mapped_column(Text, default="")
+    summary: Mapped[dict[str, Any] | None]
+
+    patient: Mapped[Patient] = relationship()
+    created_by: Mapped[User] = relationship()
+
+    def __repr__(self) -> str:
+        return f"TherapySession(id={self.id!r}, device_id={self.device_id!r}, status={self.status!r})"
+
+
+class SessionEvent(Base):
+    """An event of a session (mode_changed, params_changed, safety_stop, …), idempotent on (session, seq).
+
+    The unique (session_id, seq) constraint is the index for per-session look-ups (session_id leads it).
+    """
+
+    __tablename__ = "session_events"
+    __table_args__ = (UniqueConstraint("session_id", "seq"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    seq: Mapped[int]
+    t: Mapped[float] = mapped_column(Float)  # device clock, s
+    wall_time: Mapped[float] = mapped_column(Float)  # unix time, s
+    kind: Mapped[str] = mapped_column(String(32))
+    message: Mapped[str] = mapped_column(Text, default="")
+    data: Mapped[dict[str, Any]] = mapped_column(default=dict)
+
+
+class TelemetryChunk(Base):
+    """About a second of a session's telemetry: columnar float32, compressed; idempotent on (session, seq)."""
+
+    __tablename__ = "telemetry_chunks"
+    __table_args__ = (
+        UniqueConstraint("session_id", "seq"),
+        Index(None, "session_id", "t0"),
+    )
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    seq: Mapped[int]  # first telemetry batch seq in the chunk
+    last_seq: Mapped[int]
+    t0: Mapped[float] = mapped_column(Float)  # device time of the first sample, s
+    t1: Mapped[float] = mapped_column(Float)  # device time of the last sample, s
+    n_samples: Mapped[int]
+    columns: Mapped[list[str]]  # series names, in the order of the data's columns
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+
+
+class AuditLog(Base):
+    """Append-only record of every change: who, when, what, before → after. Never updated or deleted."""
+
+    __tablename__ = "audit_log"
+    __table_args__ = (Index(None, "entity", "entity_id"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+    user_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))  # None: the system
+    action: Mapped[str] = mapped_column(String(64))  # e.g. "patient.create"
+    entity: Mapped[str] = mapped_column(String(64))  # e.g. "patient"
+    entity_id: Mapped[str] = mapped_column(String(64))
+    before: Mapped[dict[str, Any] | None]
+    after: Mapped[dict[str, Any] | None]
+
+    user: Mapped[User | None] = relationship()
+
+
+class AuditLogIsAppendOnly(RuntimeError):
+    pass
+
+
+@event.listens_for(Session, "before_flush")
+def _refuse_audit_changes(session: Session, _context: Any, _instances: Any) -> None:
+    for obj in (*session.dirty, *session.deleted):
+        if isinstance(obj, AuditLog) and (obj in session.deleted or session.is_modified(obj)):
+            raise AuditLogIsAppendOnly("the audit log is append-only: its rows are never changed or deleted")

@@ -1,0 +1,1 @@
+"""Patients: pseudonymous code, anthropometrics, affected side, range-of-motion limits."""

@@ -1,0 +1,77 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from alembic.autogenerate import compare_metadata
+from alembic.command import downgrade
+from alembic.runtime.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlalchemy import inspect, text
+
+from backend.db import Base, create_db_engine
+from backend.db.migrate import alembic_config, heads, upgrade_head
+from tests.backend.conftest import BACKENDS
+
+TABLES = {"users", "patients", "sessions", "session_events", "telemetry_chunks", "audit_log"}
+
+
+def test_exactly_one_head() -> None:
+    script = ScriptDirectory.from_config(alembic_config())
+    assert len(script.get_heads()) == 1, f"migrations have several heads: {script.get_heads()}; merge them"
+    assert heads() == script.get_heads()
+
+
+def test_revisions_are_a_straight_line_from_0001() -> None:
+    script = ScriptDirectory.from_config(alembic_config())
+    bases = script.get_bases()
+    assert bases == ["0001"]
+
+
+@pytest.mark.parametrize("kind", BACKENDS)
+def test_upgrade_head_from_empty_and_back(kind: str, new_database, tmp_path: Path, monkeypatch) -> None:
+    url = new_database(kind)
+    monkeypatch.chdir(tmp_path)  # the config is found relative to the package, not the working directory
+    upgrade_head(url)
+    engine = create_db_engine(url)
+    try:
+        with engine.connect() as conn:
+            assert TABLES <= set(inspect(conn).get_table_names())
+            version = conn.execute(text("SELECT version_num FROM alembic_version")).scalar_one()
+            assert version == heads()[0]
+            diffs = compare_metadata(MigrationContext.configure(conn), Base.metadata)
+            assert diffs == [], f"the models and the migrations differ: {diffs}"
+        upgrade_head(url)  # already at head: nothing to do, no error
+        downgrade(alembic_config(url), "base")
+        with engine.connect() as conn:
+            assert set(inspect(conn).get_table_names()) - {"alembic_version"} == set()
+        upgrade_head(url)
+        with engine.connect() as conn:
+            assert TABLES <= set(inspect(conn).get_table_names())
+    finally:
+        engine.dispose()
+
+
+def test_sqlite_has_foreign_keys_and_wal(tmp_path: Path) -> None:
+    engine = create_db_engine(f"sqlite:///{tmp_path / 'sub' / 'x.db'}")  # creates the folder
+    try:
+        with engine.connect() as conn:
+            assert conn.execute(text("PRAGMA foreign_keys")).scalar_one() == 1
+            assert conn.execute(text("PRAGMA journal_mode")).scalar_one() == "wal"
+    finally:
+        engine.dispose()
+
+
+def test_naming_convention_names_constraints(db_url: str) -> None:
+    engine = create_db_engine(db_url)
+    try:
+        with engine.connect() as conn:
+            insp = inspect(conn)
+            uniques = {u["name"] for u in insp.get_unique_constraints("session_events")}
+            assert "uq_session_events_session_id_seq" in uniques
+            indexes = {i["name"] for i in insp.get_indexes("telemetry_chunks")}
+            assert "ix_telemetry_chunks_session_id_t0" in indexes
+            fks = {f["name"] for f in insp.get_foreign_keys("sessions")}
+            assert {"fk_sessions_patient_id_patients", "fk_sessions_created_by_id_users"} <= fks
+    finally:
+        engine.dispose()
