@@ -47,7 +47,7 @@ def record(
 
 def changes(before: Mapping[str, Any], after: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     """The fields whose values differ, as ``(before, after)`` dicts for :func:`record`."""
-    keys = [k for k in after if before.get(k) != after[k]]
+    keys = [k for k in after if k not in before or before[k] != after[k]]
     return {k: before.get(k) for k in keys}, {k: after[k] for k in keys}
 
 

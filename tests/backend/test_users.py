@@ -1,0 +1,60 @@
+from __future__ import annotations
+
+from fastapi.testclient import TestClient
+from sqlalchemy import select
+
+from backend.db import AuditLog
+from tests.backend.helpers import DEMO_PASSWORD
+
+
+def test_admin_lists_and_creates_users(app_client: TestClient, auth_headers, db_session, demo_clinic) -> None:
+    admin = auth_headers(app_client, "admin")
+    r = app_client.get("/api/v1/users", headers=admin)
+    assert r.status_code == 200 and r.json()["total"] == 3
+    assert {u["username"]: u["role"] for u in r.json()["items"]} == {
+        "admin": "admin", "clinician": "clinician", "therapist": "therapist"
+    }  # fmt: skip
+    body = {"username": "nurse1", "full_name": "Nina Nurse", "role": "therapist", "password": "long-enough-pw"}
+    r = app_client.post("/api/v1/users", json=body, headers=admin)
+    assert r.status_code == 201
+    created = r.json()
+    assert set(created) == {"id", "username", "full_name", "role", "is_active", "created_at"}
+    assert auth_headers(app_client, "nurse1", "long-enough-pw")
+    row = db_session.scalars(select(AuditLog).where(AuditLog.action == "user.create", AuditLog.user_id.is_not(None))).one()
+    assert row.user_id == demo_clinic.users["admin"] and "password" not in str(row.after)
+    r = app_client.post("/api/v1/users", json=body, headers=admin)
+    assert (r.status_code, r.json()) == (409, {"detail": "A user named nurse1 already exists"})
+    r = app_client.post("/api/v1/users", json={**body, "username": "x2", "password": "short"}, headers=admin)
+    assert (r.status_code, r.json()["detail"]) == (422, "password: String should have at least 8 characters")
+
+
+def test_only_admins_manage_users(app_client: TestClient, auth_headers) -> None:
+    clinician = auth_headers(app_client, "clinician")
+    r = app_client.get("/api/v1/users", headers=clinician)
+    assert (r.status_code, r.json()) == (403, {"detail": "Your role (clinician) may not do this"})
+
+
+def test_disable_change_role_and_reset_password(app_client: TestClient, auth_headers, db_session, demo_clinic) -> None:
+    admin = auth_headers(app_client, "admin")
+    tid = demo_clinic.users["therapist"]
+    r = app_client.patch(f"/api/v1/users/{tid}", json={"role": "clinician", "password": "a-new-password"}, headers=admin)
+    assert r.status_code == 200 and r.json()["role"] == "clinician"
+    assert app_client.post("/api/v1/auth/login", data={"username": "therapist", "password": DEMO_PASSWORD}).status_code == 401
+    auth_headers(app_client, "therapist", "a-new-password")
+    row = db_session.scalars(select(AuditLog).where(AuditLog.action == "user.update")).one()
+    assert row.before == {"role": "therapist", "password": "(unchanged)"}
+    assert row.after == {"role": "clinician", "password": "(changed)"}
+    assert app_client.patch(f"/api/v1/users/{tid}", json={"is_active": False}, headers=admin).status_code == 200
+    r = app_client.post("/api/v1/auth/login", data={"username": "therapist", "password": "a-new-password"})
+    assert r.status_code == 403
+    r = app_client.patch("/api/v1/users/99", json={"is_active": False}, headers=admin)
+    assert (r.status_code, r.json()) == (404, {"detail": "User 99 not found"})
+
+
+def test_admin_cannot_lock_themselves_out(app_client: TestClient, auth_headers, demo_clinic) -> None:
+    admin = auth_headers(app_client, "admin")
+    aid = demo_clinic.users["admin"]
+    for change in ({"is_active": False}, {"role": "therapist"}):
+        r = app_client.patch(f"/api/v1/users/{aid}", json=change, headers=admin)
+        assert r.status_code == 409
+        assert r.json() == {"detail": "You cannot disable your own account or remove your own admin role"}
