@@ -1,16 +1,18 @@
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from alembic.autogenerate import compare_metadata
-from alembic.command import downgrade
+from alembic.command import downgrade, upgrade
 from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
 from sqlalchemy import inspect, text
 
 from backend.db import Base, create_db_engine
-from backend.db.migrate import alembic_config, heads, upgrade_head
+from backend.db.migrate import ALEMBIC_INI, alembic_config, heads, upgrade_head
 from tests.backend.conftest import BACKENDS
 
 TABLES = {"users", "patients", "sessions", "session_events", "telemetry_chunks", "audit_log"}
@@ -73,5 +75,38 @@ def test_naming_convention_names_constraints(db_url: str) -> None:
             assert "ix_telemetry_chunks_session_id_t0" in indexes
             fks = {f["name"] for f in insp.get_foreign_keys("sessions")}
             assert {"fk_sessions_patient_id_patients", "fk_sessions_created_by_id_users"} <= fks
+    finally:
+        engine.dispose()
+
+
+def test_env_uses_a_connection_handed_in(new_database) -> None:
+    url = new_database("sqlite")
+    engine = create_db_engine(url)
+    try:
+        with engine.begin() as conn:
+            config = alembic_config()
+            config.attributes["connection"] = conn
+            upgrade(config, "head")
+        with engine.connect() as conn:
+            assert TABLES <= set(inspect(conn).get_table_names())
+    finally:
+        engine.dispose()
+
+
+def test_alembic_command_line_with_x_url(new_database, tmp_path: Path) -> None:
+    url = new_database("sqlite")
+    alembic = Path(sys.executable).with_name("alembic")
+    result = subprocess.run(
+        [str(alembic), "-c", str(ALEMBIC_INI), "-x", f"url={url}", "upgrade", "head"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    engine = create_db_engine(url)
+    try:
+        with engine.connect() as conn:
+            assert conn.execute(text("SELECT version_num FROM alembic_version")).scalar_one() == heads()[0]
     finally:
         engine.dispose()
