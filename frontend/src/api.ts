@@ -53,11 +53,34 @@ export const NETWORK_ERROR = 0;
 
 const LOC_ROOTS = new Set(["body", "query", "path", "header", "cookie", "form"]);
 
+/**
+ * Field errors in the flattened form `{"errors": [{"field": "params.R_a_deg", "message": ...}]}`
+ * that the backend may send beside a string `detail`.
+ */
+function flatFieldErrors(body: unknown): FieldError[] {
+  if (!body || typeof body !== "object" || !Array.isArray((body as { errors?: unknown }).errors)) return [];
+  const out: FieldError[] = [];
+  for (const item of (body as { errors: unknown[] }).errors) {
+    if (!item || typeof item !== "object") continue;
+    const rec = item as { field?: unknown; loc?: unknown; message?: unknown; msg?: unknown };
+    const raw = Array.isArray(rec.loc)
+      ? (rec.loc as Array<string | number>)
+      : typeof rec.field === "string"
+        ? rec.field.split(".").map((p) => (/^\d+$/.test(p) ? Number(p) : p))
+        : [];
+    const path = raw.length && typeof raw[0] === "string" && LOC_ROOTS.has(raw[0]) ? raw.slice(1) : raw;
+    const strings = path.filter((p): p is string => typeof p === "string");
+    const message = typeof rec.message === "string" ? rec.message : typeof rec.msg === "string" ? rec.msg : "is not valid";
+    out.push({ path, field: strings.length ? strings[strings.length - 1] : null, message });
+  }
+  return out;
+}
+
 /** Turn a FastAPI error body into a message and field errors. */
 export function parseErrorBody(status: number, body: unknown): { message: string; fieldErrors: FieldError[] } {
   const detail = body && typeof body === "object" && "detail" in body ? (body as { detail: unknown }).detail : body;
   if (typeof detail === "string" && detail.trim()) {
-    return { message: detail.trim(), fieldErrors: [] };
+    return { message: detail.trim(), fieldErrors: flatFieldErrors(body) };
   }
   if (Array.isArray(detail)) {
     const fieldErrors: FieldError[] = [];
@@ -338,9 +361,17 @@ export class ApiClient {
   stopSession(id: number): Promise<Session> {
     return this.request("POST", `/sessions/${encodeURIComponent(id)}/stop`);
   }
-  getTelemetry(id: number, maxPoints = 2000, signal?: AbortSignal): Promise<Telemetry> {
+  /**
+   * Recorded telemetry, decimated server-side to `maxPoints`. `start`/`end`
+   * (device time, s) narrow the range where the backend supports them.
+   */
+  getTelemetry(
+    id: number,
+    opts: { maxPoints?: number; start?: number; end?: number } = {},
+    signal?: AbortSignal,
+  ): Promise<Telemetry> {
     return this.request("GET", `/sessions/${encodeURIComponent(id)}/telemetry`, {
-      query: { max_points: maxPoints },
+      query: { max_points: opts.maxPoints ?? 2000, start: opts.start, end: opts.end },
       signal,
     });
   }

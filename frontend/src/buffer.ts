@@ -56,7 +56,7 @@ export class RollingBuffer {
    * the newest kept sample are dropped, so overlapping batches (backfill + live,
    * a resent batch after a reconnect) do not duplicate points.
    */
-  push(t: ArrayLike<number>, series: Record<string, ArrayLike<number> | undefined>): PushResult {
+  push(t: ArrayLike<number>, series: Record<string, ArrayLike<number | null> | undefined>): PushResult {
     const n = t.length;
     if (!n) return { appended: 0, dropped: 0 };
     let last = this.lastT;

@@ -7,7 +7,7 @@ import { h, setChildren } from "./dom";
 import { computeModeSegments, layoutModeBand, MODES, type ModeSegment } from "./modes";
 import { RAD_TO_DEG } from "./units";
 
-type Col = ArrayLike<number> | undefined;
+type Col = ArrayLike<number | null> | undefined;
 export type ColumnSource = (name: string) => Col;
 
 interface LineDef {
@@ -79,9 +79,13 @@ export const DERIVED_KEYS = [
 export function deriveColumns(n: number, col: ColumnSource): Float64Array[] {
   const get = (name: string) => col(name);
   const out: Float64Array[] = [];
+  const at = (src: Col, i: number): number => {
+    const v = src && i < src.length ? src[i] : null;
+    return typeof v === "number" ? v : NaN;
+  };
   const scaled = (src: Col, k: number) => {
     const a = new Float64Array(n);
-    for (let i = 0; i < n; i++) a[i] = src && i < src.length ? src[i] * k : NaN;
+    for (let i = 0; i < n; i++) a[i] = at(src, i) * k;
     return a;
   };
   const ref = get("theta_ref");
@@ -91,9 +95,7 @@ export function deriveColumns(n: number, col: ColumnSource): Float64Array[] {
   out.push(scaled(get("tpi"), 1));
   const err = new Float64Array(n);
   for (let i = 0; i < n; i++) {
-    const a = ref && i < ref.length ? ref[i] : NaN;
-    const b = th && i < th.length ? th[i] : NaN;
-    err[i] = Math.abs(a - b) * RAD_TO_DEG;
+    err[i] = Math.abs(at(ref, i) - at(th, i)) * RAD_TO_DEG;
   }
   out.push(err);
   out.push(scaled(get("emg_biceps"), 1), scaled(get("emg_triceps"), 1));

@@ -84,7 +84,9 @@ export interface ControllerInfo {
   params_schema: ParamsSchema;
 }
 
-export type SessionStatus = "running" | "stopped" | "faulted";
+/** "starting", "running" and "paused" are live; "stopped" and "faulted" are final. */
+export type SessionStatus = "starting" | "running" | "paused" | "stopped" | "faulted";
+export const LIVE_STATUSES: readonly string[] = ["starting", "running", "paused"];
 
 export interface Session {
   id: number;
@@ -94,9 +96,12 @@ export interface Session {
   controller: string;
   params: Record<string, unknown>;
   status: SessionStatus | string;
-  started_at: string;
+  started_at: string | null;
   stopped_at: string | null;
   sample_count: number;
+  /** Not in the original contract; sent by the backend. */
+  created_at?: string;
+  fault_reason?: string;
 }
 
 export interface SessionCreate {
@@ -108,7 +113,9 @@ export interface SessionCreate {
 
 export interface Telemetry {
   t: number[];
-  series: Record<string, number[]>;
+  /** null = no value at that sample */
+  series: Record<string, Array<number | null>>;
+  decimated?: boolean;
 }
 
 export type EventKind =
@@ -123,7 +130,8 @@ export type EventKind =
 
 export interface SessionEvent {
   seq: number;
-  t: number;
+  /** Device time (s); null when the event has none. */
+  t: number | null;
   kind: EventKind;
   message: string;
   data: Record<string, unknown> | null;

@@ -1,7 +1,7 @@
 // Small reusable pieces: labelled fields with error slots, tables, pagers.
 
 import { h, uid } from "./dom";
-import type { Session } from "./types";
+import { LIVE_STATUSES, type Session } from "./types";
 import { formatDateTime, formatDuration, sessionDurationSeconds } from "./units";
 import { badge } from "./dom";
 
@@ -99,10 +99,10 @@ export function sessionRows(items: Session[], showPatient = true): Array<Array<N
     row.push(
       s.device_id,
       s.controller,
-      formatDateTime(s.started_at),
-      formatDuration(sessionDurationSeconds(s.started_at, s.stopped_at)),
+      formatDateTime(s.started_at ?? s.created_at),
+      formatDuration(sessionDurationSeconds(s.started_at ?? s.created_at, s.stopped_at)),
       statusBadge(s.status),
-      h("a", { href: `/sessions/${s.id}`, "aria-label": `Open session ${s.id}` }, s.status === "running" ? "Watch live" : "Review"),
+      h("a", { href: `/sessions/${s.id}`, "aria-label": `Open session ${s.id}` }, LIVE_STATUSES.includes(s.status) ? "Watch live" : "Review"),
     );
     return row;
   });

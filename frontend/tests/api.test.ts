@@ -46,6 +46,21 @@ describe("parseErrorBody", () => {
     expect(r.message).toBe("params.R_a_deg: Input should be less than or equal to 50; patient_id: Field required");
   });
 
+  it("also reads a flattened error list beside a string detail", () => {
+    const r = parseErrorBody(422, {
+      detail: "notes: Input should be a valid string",
+      errors: [
+        { field: "notes", message: "Input should be a valid string", type: "string_type" },
+        { field: "params.R_a_deg", message: "must be at most 50" },
+      ],
+    });
+    expect(r.message).toBe("notes: Input should be a valid string");
+    expect(r.fieldErrors).toEqual([
+      { path: ["notes"], field: "notes", message: "Input should be a valid string" },
+      { path: ["params", "R_a_deg"], field: "R_a_deg", message: "must be at most 50" },
+    ]);
+  });
+
   it("uses the last string element of a loc with indexes", () => {
     const r = parseErrorBody(422, { detail: [{ loc: ["body", "items", 2, "code"], msg: "bad" }] });
     expect(r.fieldErrors[0].field).toBe("code");
@@ -124,12 +139,14 @@ describe("ApiClient", () => {
   });
 
   it("builds list queries", async () => {
-    const { fn, calls } = fakeFetch([{ status: 200, body: { items: [], total: 0 } }, { status: 200, body: { t: [], series: {} } }]);
+    const { fn, calls } = fakeFetch([{ status: 200, body: { items: [], total: 0 } }, { status: 200, body: { t: [], series: {} } }, { status: 200, body: { t: [], series: {} } }]);
     const api = new ApiClient({ tokens: memoryTokenStore("abc"), fetch: fn });
     await api.listSessions({ patient_id: 3, status: "running", offset: 0, limit: 20 });
-    await api.getTelemetry(12, 2000);
+    await api.getTelemetry(12, { maxPoints: 2000 });
+    await api.getTelemetry(12, { maxPoints: 400, start: 1.5, end: 21.5 });
     expect(calls[0].url).toBe("/api/v1/sessions?patient_id=3&status=running&offset=0&limit=20");
     expect(calls[1].url).toBe("/api/v1/sessions/12/telemetry?max_points=2000");
+    expect(calls[2].url).toBe("/api/v1/sessions/12/telemetry?max_points=400&start=1.5&end=21.5");
   });
 
   it("on 401 clears the token and calls onUnauthorized", async () => {

@@ -196,8 +196,8 @@ function createForm(ctx: PageContext, close: () => void): HTMLElement {
       mass_kg: NaN,
       forearm_length_m: NaN,
       affected_side: (fields.affected_side.input as HTMLSelectElement).value as AffectedSide,
-      notes: val("notes") || null,
     };
+    if (val("notes")) body.notes = val("notes");
     for (const n of NUMS) {
       const input = fields[n.name].input as HTMLInputElement;
       const raw = input.value.trim();
@@ -206,8 +206,8 @@ function createForm(ctx: PageContext, close: () => void): HTMLElement {
         continue;
       }
       if (!raw) {
+        // an empty optional field is left out (the server keeps its default)
         if (n.required) errors[n.name] = `Enter the ${n.label.toLowerCase()}${n.unit ? ` in ${n.unit}` : ""}.`;
-        else (body as unknown as Record<string, unknown>)[n.name] = null;
         continue;
       }
       const v = Number(raw);

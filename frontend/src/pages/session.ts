@@ -6,7 +6,7 @@ import { h, messageBox, setChildren } from "../dom";
 import { CONNECTION_LABELS, LiveConnection, liveUrl, type ConnectionState } from "../live";
 import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
 import { displayParam, fieldsFromSchema, type FieldSpec } from "../params";
-import { SERIES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
+import { LIVE_STATUSES, SERIES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
 import { facts, statusBadge, table } from "../ui";
 import { fmt, formatDateTime, formatDuration, RAD_TO_DEG, sessionDurationSeconds } from "../units";
 
@@ -44,7 +44,7 @@ export async function sessionPage(root: HTMLElement, ctx: PageContext): Promise<
     .then((cs) => cs.find((c) => c.name === session.controller) ?? null)
     .catch(() => null);
 
-  if (session.status === "running") await renderLive(root, ctx, session, controllerP);
+  if (LIVE_STATUSES.includes(session.status)) await renderLive(root, ctx, session, controllerP);
   else await renderReview(root, ctx, session, controllerP);
 }
 
@@ -83,7 +83,7 @@ function eventRow(e: SessionEvent): HTMLElement {
   return h(
     "li",
     { class: `event event-${e.kind}${severe ? " event-severe" : ""}`, "data-seq": String(e.seq) },
-    h("span", { class: "event-t" }, Number.isFinite(e.t) ? `${e.t.toFixed(1)} s` : "—"),
+    h("span", { class: "event-t" }, typeof e.t === "number" && Number.isFinite(e.t) ? `${e.t.toFixed(1)} s` : "—"),
     h("span", { class: `event-kind kind-${e.kind}` }, e.kind.replace(/_/g, " ")),
     h("span", { class: "event-msg" }, detail),
   );
@@ -277,6 +277,7 @@ async function renderLive(
         if (msg.seq > lastSeq) lastSeq = msg.seq;
       }
       if (!backfilled) {
+        if (!queue.length && msg.t.length) backfill(msg.t[0]);
         queue.push(msg);
         return;
       }
@@ -290,7 +291,7 @@ async function renderLive(
       }
     } else if (msg.type === "status") {
       setStatus(msg.status);
-      if (msg.status !== "running") void toReview(msg.status);
+      if (!LIVE_STATUSES.includes(msg.status)) void toReview(msg.status);
     }
   };
 
@@ -332,33 +333,35 @@ async function renderLive(
   conn.start();
 
   const tick = window.setInterval(() => {
-    elapsedEl.textContent = formatDuration(sessionDurationSeconds(session.started_at, null));
+    elapsedEl.textContent = formatDuration(sessionDurationSeconds(session.started_at ?? session.created_at, null));
     showConn();
   }, 1000);
-  elapsedEl.textContent = formatDuration(sessionDurationSeconds(session.started_at, null));
+  elapsedEl.textContent = formatDuration(sessionDurationSeconds(session.started_at ?? session.created_at, null));
   liveCleanups.push(() => window.clearInterval(tick));
 
-  // Fill the window with what was recorded before the page opened.
-  api
-    .getTelemetry(session.id, 2000, ctx.signal)
-    .then((tel) => {
-      if (ended || !tel?.t?.length) return;
-      const lastT = tel.t[tel.t.length - 1];
-      let i0 = 0;
-      while (i0 < tel.t.length && tel.t[i0] < lastT - LIVE_WINDOW_S) i0++;
-      const series: Record<string, number[]> = {};
-      for (const [k, v] of Object.entries(tel.series ?? {})) series[k] = v.slice(i0);
-      buffer.push(tel.t.slice(i0), series);
-    })
-    .catch(() => {
-      /* no backfill: the live stream fills the window */
-    })
-    .finally(() => {
-      if (ended) return;
-      backfilled = true;
-      for (const m of queue.splice(0)) buffer.push(m.t, m.series);
-      throttle.request();
-    });
+  // Fill the window with what was recorded just before the first live batch
+  // (the page may open mid-session); live batches wait in `queue` meanwhile.
+  function backfill(tNow: number): void {
+    api
+      .getTelemetry(session.id, { maxPoints: 4000, start: tNow - LIVE_WINDOW_S, end: tNow }, ctx.signal)
+      .then((tel) => {
+        if (ended || !tel?.t?.length) return;
+        let i0 = 0;
+        while (i0 < tel.t.length && tel.t[i0] < tNow - LIVE_WINDOW_S) i0++;
+        const series: Record<string, Array<number | null>> = {};
+        for (const [k, v] of Object.entries(tel.series ?? {})) series[k] = v.slice(i0);
+        buffer.push(tel.t.slice(i0), series);
+      })
+      .catch(() => {
+        /* no backfill: the live stream fills the window */
+      })
+      .finally(() => {
+        if (ended) return;
+        backfilled = true;
+        for (const m of queue.splice(0)) buffer.push(m.t, m.series);
+        throttle.request();
+      });
+  }
 
   // ---- stop ----
   function setStatus(status: string): void {
@@ -374,7 +377,7 @@ async function renderLive(
       const s = await api.stopSession(session.id);
       if (ended) return;
       setStatus(s.status);
-      if (s.status !== "running") void toReview(s.status, s);
+      if (!LIVE_STATUSES.includes(s.status)) void toReview(s.status, s);
       else stopMsg.info("Stop requested; waiting for the device to confirm…");
     } catch (e) {
       if (ended) return;
@@ -399,14 +402,14 @@ async function renderLive(
         try {
           const fresh = await api.getSession(session.id, ctx.signal);
           s = fresh;
-          if (fresh.status !== "running") break;
+          if (!LIVE_STATUSES.includes(fresh.status)) break;
         } catch {
           break;
         }
         await new Promise((r) => setTimeout(r, 400));
         if (ctx.signal.aborted) return;
       }
-      if (s.status === "running") s = { ...s, status };
+      if (LIVE_STATUSES.includes(s.status)) s = { ...s, status };
     }
     if (ctx.signal.aborted) return;
     await renderReview(root, ctx, s, Promise.resolve(ctl));
@@ -424,7 +427,7 @@ async function renderReview(
   const api = ctx.app.api;
   const [ctl, telemetry, eventsRes] = await Promise.all([
     controllerP,
-    api.getTelemetry(session.id, 2000, ctx.signal).then(
+    api.getTelemetry(session.id, { maxPoints: 2000 }, ctx.signal).then(
       (t) => ({ ok: true as const, t }),
       (e: unknown) => ({ ok: false as const, e }),
     ),
@@ -461,7 +464,7 @@ async function renderReview(
       ? h(
           "div",
           { class: "msg msg-error", role: "alert" },
-          `This session ended with a fault${severe?.message ? `: ${severe.message}` : ""}. Check the device before starting a new session.`,
+          `This session ended with a fault${session.fault_reason ? `: ${session.fault_reason}` : severe?.message ? `: ${severe.message}` : ""}. Check the device and the patient before starting a new session.`,
         )
       : null;
 
@@ -489,9 +492,9 @@ async function renderReview(
               ["Patient", h("a", { href: `/patients/${session.patient_id}` }, session.patient_code || `#${session.patient_id}`)],
               ["Device", session.device_id],
               ["Controller", ctl?.title ? `${ctl.title} (${session.controller})` : session.controller],
-              ["Started", formatDateTime(session.started_at)],
+              ["Started", formatDateTime(session.started_at ?? session.created_at)],
               ["Stopped", formatDateTime(session.stopped_at)],
-              ["Duration", formatDuration(sessionDurationSeconds(session.started_at, session.stopped_at))],
+              ["Duration", formatDuration(sessionDurationSeconds(session.started_at ?? session.created_at, session.stopped_at))],
               ["Samples", String(session.sample_count ?? 0)],
             ],
             "session-facts",

@@ -321,7 +321,10 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     const names = new Set(paramFields.map((p) => p.spec.name));
     let placed = 0;
     if (e.status === 422) {
-      for (const fe of e.fieldErrors) {
+      const mentions = (text: string) =>
+        paramFields.filter((p) => new RegExp(`(^|[^A-Za-z0-9_])${p.spec.name}([^A-Za-z0-9_]|$)`).test(text));
+      const items = e.fieldErrors.length ? e.fieldErrors : [{ path: [] as Array<string | number>, field: null, message: e.message }];
+      for (const fe of items) {
         const name = fe.path.find((p) => typeof p === "string" && names.has(p)) as string | undefined;
         const pf = name ? paramFields.find((p) => p.spec.name === name) : undefined;
         if (pf) {
@@ -336,23 +339,20 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
         } else if (fe.field === "controller") {
           controllerField.setError(fe.message);
           placed++;
-        }
-      }
-      // A plain-text 422 that names a parameter goes next to that field as well.
-      if (!e.fieldErrors.length) {
-        for (const p of paramFields) {
-          if (new RegExp(`\\b${p.spec.name}\\b`).test(e.message)) {
-            p.f.setError(e.message);
+        } else {
+          // e.g. loc ["body", "params"] from the runtime: a message that names a parameter goes next to it
+          for (const p of mentions(fe.message)) {
+            p.f.setError(fe.message);
             placed++;
           }
         }
       }
-      const first = paramsBox.querySelector("[aria-invalid=true]") as HTMLElement | null;
+      const first = form.querySelector("[aria-invalid=true]") as HTMLElement | null;
       first?.focus();
       startMsg.error(
         placed
-          ? `The server refused a value: ${e.message}. Correct the highlighted field and press Start again.`
-          : describeError(e),
+          ? `Not started: the server refused a value (${e.message}). Correct the highlighted field and press Start again.`
+          : describeError(e, { 422: "Check the parameters and press Start again." }),
       );
       return;
     }
