@@ -21,7 +21,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 from sqlalchemy import text
-from sqlalchemy.exc import OperationalError, SQLAlchemyError
+from sqlalchemy.exc import IntegrityError, OperationalError, SQLAlchemyError
 
 from backend.api import api_router, root_router
 from backend.db import create_db_engine, create_session_factory
@@ -105,6 +105,15 @@ async def _database_unavailable(request: Request, exc: Exception) -> JSONRespons
     )
 
 
+async def _integrity_error(request: Request, exc: Exception) -> JSONResponse:
+    """A constraint the route did not check first (a race, usually): 409, not a 500."""
+    log.warning("integrity error on %s %s: %s", request.method, request.url.path, exc)
+    return JSONResponse(
+        {"detail": "The change conflicts with existing records; reload and try again"},
+        status_code=status.HTTP_409_CONFLICT,
+    )
+
+
 async def _internal_error(request: Request, exc: Exception) -> JSONResponse:
     log.exception("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
     return JSONResponse(
@@ -170,6 +179,7 @@ def create_app(settings: Settings | None = None, *, lifespan_hooks: Sequence[Lif
 
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(OperationalError, _database_unavailable)
+    app.add_exception_handler(IntegrityError, _integrity_error)
     app.add_exception_handler(Exception, _internal_error)
 
     app.include_router(system_router)

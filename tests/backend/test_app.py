@@ -54,6 +54,24 @@ def test_unexpected_errors_are_json_500(tmp_path: Path) -> None:
     assert r.json() == {"detail": "Internal server error; it has been logged"}
 
 
+def test_unchecked_constraint_violations_are_409(app_client: TestClient) -> None:
+    app = app_client.app
+
+    @app.post("/api/v1/dup")  # type: ignore[attr-defined]
+    def dup() -> None:
+        from backend.db import Patient
+
+        with app.state.sessionmaker() as db:  # type: ignore[attr-defined]
+            db.add(Patient(code="P-0001", full_name="x", height_m=1.7, mass_kg=70, forearm_length_m=0.4,
+                           affected_side="left"))  # fmt: skip
+            db.commit()
+
+    app.router.routes.insert(0, app.router.routes.pop())  # type: ignore[attr-defined]
+    r = app_client.post("/api/v1/dup")
+    assert r.status_code == 409
+    assert r.json() == {"detail": "The change conflicts with existing records; reload and try again"}
+
+
 def test_openapi_and_docs_live_under_api_v1(tmp_path: Path) -> None:
     with _client(tmp_path) as client:
         spec = client.get("/api/v1/openapi.json")
