@@ -1,0 +1,266 @@
+"""The virtual patient of the PVSED simulator (SCIENCE.md §6): a healthy arm doing elbow curls and an
+affected arm, strapped into the exoskeleton, trying to follow it.
+
+Pure code, explicit state, no clock, no I/O. Angles in rad (0 = forearm hanging, flexion positive),
+torques in N·m, times in s.
+
+Healthy (non-paretic) arm — open loop, a pure function of time:
+  θ_ref(t): rest at ``theta_low`` for ``rest_s``, then raised-cosine curls between ``theta_low`` and
+  ``theta_high`` with period ``period_s`` (defaults 15° … 95°, 4 s, 2 s rest). The torque the curl needs is
+  the inverse dynamics of forearm + dumbbell, τ = J θ̈ + B θ̇ + (m_f g l_f + m_L g l_L) sin θ; flexor
+  (biceps) activation = c_0 + max(τ, 0)/τ_flex,max, extensor (triceps) = c_0 + max(−τ, 0)/τ_ext,max,
+  clipped to [0, 1] (c_0 co-contraction baseline). From these activations ``emg.py`` synthesises raw sEMG.
+
+Affected (paretic) arm — closed loop with the device, produces the human torque τ_h on the output link:
+  it intends the healthy arm's motion delayed by ``delay_s``, θ_int(t) = θ_ref(t − delay), and produces
+  τ_vol = J_h θ̈_int + G_h sin θ_j + k_p (θ_int − θ_j) + k_d (θ̇_int − θ̇_j)
+  (feed-forward of its own forearm, plus a PD "servo" standing for voluntary correction), saturated at the
+  healthy maximal torques and then scaled by strength·participation:
+  τ_h = (1 − impairment)·F(t)·p(t)·sat(τ_vol) + τ_tremor + τ_spastic, where
+  - F(t) fatigue factor in [fatigue_floor, 1]: dF/dt = −fatigue_rate·effort + recovery_rate·(1 − F),
+    effort = |sat(τ_vol)|/τ_max (the drive, as a fraction of maximal voluntary torque);
+  - p(t) participation from the behaviour ``schedule`` ((t_start, p), …), default 1 (always active);
+  - τ_tremor = A sin(2π f t + φ), φ drawn once from the seed;
+  - τ_spastic = b_sp·max(−θ̇_j − v_th, 0): velocity-dependent resistance of spastic elbow flexors to
+    being stretched (extension), the common post-stroke pattern (flexion torque opposing extension).
+  More impairment → less torque and more lag → larger tracking error without assistance → the device must
+  supply more (see tests/devices/test_pvsed_patient.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from devices.sim.pvsed.plant import G, PvsedParams
+
+# --- anthropometrics ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Subject:
+    """Anthropometrics shared by both arms (Dempster via the TPI paper).
+
+    body_mass_kg: 70 kg. forearm_hand_length_m: 0.41 m — with these, J_h = (2/3)·m_f·l_f² = 0.080 kg·m²,
+    the paper's value, and J_j = J_D + J_h = 0.530 kg·m².
+    """
+
+    body_mass_kg: float = 70.0
+    forearm_hand_length_m: float = 0.41
+
+    @property
+    def forearm_mass(self) -> float:
+        """m_f = 0.022 × body mass (kg)."""
+        return 0.022 * self.body_mass_kg
+
+    @property
+    def forearm_com(self) -> float:
+        """l_f = 0.682 × forearm-and-hand length (m), elbow to centre of mass."""
+        return 0.682 * self.forearm_hand_length_m
+
+    @property
+    def forearm_inertia(self) -> float:
+        """J_h = (2/3)·m_f·l_f² about the elbow (kg·m²)."""
+        return (2.0 / 3.0) * self.forearm_mass * self.forearm_com**2
+
+    @property
+    def forearm_gravity(self) -> float:
+        """m_f·g·l_f (N·m): gravity torque of the forearm held horizontal."""
+        return self.forearm_mass * G * self.forearm_com
+
+    @property
+    def forearm_damping(self) -> float:
+        """B_h = 2·J_h·ω·ξ, ω = √(m_f g l_f / J_h), ξ = 0.7 (SCIENCE.md §3), N·m·s/rad (≈ 0.81)."""
+        omega = math.sqrt(self.forearm_gravity / self.forearm_inertia)
+        return 2.0 * self.forearm_inertia * omega * 0.7
+
+
+EXO_LINK_INERTIA = 0.45  # J_D, kg·m² (paper)
+EXO_LINK_GRAVITY = 0.5 * G * 0.12  # link's own share of G_j: 0.5 kg at 0.12 m (open in the paper; assumed)
+EXO_DAMPING = 0.24  # B_j, N·m·s/rad (paper)
+
+
+def plant_params_for(subject: Subject, **overrides: float) -> PvsedParams:
+    """PVSED parameters with the subject's forearm: J_j = J_D + J_h, G_j = (m_f g l_f + link share)."""
+    values = dict(J_j=EXO_LINK_INERTIA + subject.forearm_inertia, B_j=EXO_DAMPING,
+                  gravity_torque=subject.forearm_gravity + EXO_LINK_GRAVITY)
+    values.update(overrides)
+    return PvsedParams(**values)
+
+
+# --- the task -------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CurlTask:
+    """Elbow curls: rest ``rest_s`` at theta_low, then θ = lo + (hi − lo)(1 − cos ω(t − rest))/2."""
+
+    theta_low: float = math.radians(15.0)
+    theta_high: float = math.radians(95.0)
+    period_s: float = 4.0
+    rest_s: float = 2.0
+
+
+def curl_reference(task: CurlTask, t):
+    """θ_ref, θ̇_ref, θ̈_ref at time(s) ``t`` (scalar or array) → three floats or arrays."""
+    t_arr = np.asarray(t, dtype=float)
+    tau = np.maximum(t_arr - task.rest_s, 0.0)
+    moving = t_arr >= task.rest_s
+    w = 2.0 * math.pi / task.period_s
+    half = 0.5 * (task.theta_high - task.theta_low)
+    theta = task.theta_low + half * (1.0 - np.cos(w * tau))
+    rate = np.where(moving, half * w * np.sin(w * tau), 0.0)
+    accel = np.where(moving, half * w * w * np.cos(w * tau), 0.0)
+    if np.ndim(t) == 0:
+        return float(theta), float(rate), float(accel)
+    return theta, rate, accel
+
+
+def curl_reference_scalar(task: CurlTask, t: float) -> tuple[float, float, float]:
+    """Scalar fast path of :func:`curl_reference` (no numpy), used at 1 kHz."""
+    if t < task.rest_s:
+        return task.theta_low, 0.0, 0.0
+    w = 2.0 * math.pi / task.period_s
+    half = 0.5 * (task.theta_high - task.theta_low)
+    phase = w * (t - task.rest_s)
+    c = math.cos(phase)
+    return task.theta_low + half * (1.0 - c), half * w * math.sin(phase), half * w * w * c
+
+
+# --- healthy arm ----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HealthyArm:
+    """The non-paretic arm doing the task, optionally with a dumbbell in the hand.
+
+    load_kg: 0 / 1.5 / 2.5 kg (TPI paper), held at ``load_lever_fraction`` × forearm-and-hand length
+        from the elbow (0.85: the grip centre, 0.35 m for the default subject).
+    tau_flex_max / tau_ext_max: maximal voluntary elbow flexion / extension torque, 60 / 40 N·m (adult).
+    co_contraction: activation baseline of both muscles, 0.05.
+    """
+
+    load_kg: float = 0.0
+    load_lever_fraction: float = 0.85
+    tau_flex_max: float = 60.0
+    tau_ext_max: float = 40.0
+    co_contraction: float = 0.05
+
+
+def healthy_torque(subject: Subject, arm: HealthyArm, task: CurlTask, t):
+    """Net elbow torque (N·m) the healthy arm's muscles produce to do the curl (inverse dynamics)."""
+    theta, rate, accel = curl_reference(task, t)
+    lever = arm.load_lever_fraction * subject.forearm_hand_length_m
+    inertia = subject.forearm_inertia + arm.load_kg * lever**2
+    gravity = subject.forearm_gravity + arm.load_kg * G * lever
+    return inertia * accel + subject.forearm_damping * rate + gravity * np.sin(theta)
+
+
+def healthy_activation(subject: Subject, arm: HealthyArm, task: CurlTask, t) -> np.ndarray:
+    """Muscle activations [biceps, triceps] in [0, 1] at time(s) t: shape (2,) or (n, 2)."""
+    tau = np.asarray(healthy_torque(subject, arm, task, t), dtype=float)
+    flex = arm.co_contraction + np.maximum(tau, 0.0) / arm.tau_flex_max
+    ext = arm.co_contraction + np.maximum(-tau, 0.0) / arm.tau_ext_max
+    return np.clip(np.stack([flex, ext], axis=-1), 0.0, 1.0)
+
+
+# --- affected arm ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AffectedArm:
+    """Impairment model of the paretic arm (see the module docstring for the equations).
+
+    impairment: 0 (healthy) … 1 (no voluntary torque); strength = 1 − impairment.
+    delay_s: lag of the intended motion behind the healthy arm.
+    kp, kd: voluntary correction gains at full strength, 20 N·m/rad and 3 N·m·s/rad (with J_j = 0.53:
+        ≈ 1 Hz, well damped — a deliberately modest human "servo").
+    tau_flex_max / tau_ext_max: saturation of the voluntary drive (healthy maxima, N·m).
+    tremor_amplitude (N·m) at tremor_frequency_hz (4–6 Hz typical).
+    spasticity (N·m·s/rad) beyond spasticity_threshold (rad/s) of extension speed.
+    fatigue_rate (1/s at 100 % effort), recovery_rate (1/s), fatigue_floor: F never drops below it.
+    schedule: ((t_start_s, participation), …) sorted by time; participation 0 = passive/slacking, 1 = active.
+    """
+
+    impairment: float = 0.5
+    delay_s: float = 0.2
+    kp: float = 20.0
+    kd: float = 3.0
+    tau_flex_max: float = 60.0
+    tau_ext_max: float = 40.0
+    tremor_amplitude: float = 0.0
+    tremor_frequency_hz: float = 5.0
+    spasticity: float = 0.0
+    spasticity_threshold: float = 0.2
+    fatigue_rate: float = 0.0
+    recovery_rate: float = 1.0 / 600.0
+    fatigue_floor: float = 0.3
+    schedule: tuple[tuple[float, float], ...] = ((0.0, 1.0),)
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.impairment <= 1.0:
+            raise ValueError(f"impairment {self.impairment} is not in [0, 1]")
+        if self.delay_s < 0:
+            raise ValueError("delay_s must be ≥ 0")
+
+
+@dataclass(frozen=True)
+class AffectedState:
+    """fatigue F in [floor, 1]; tremor_phase φ (rad), drawn once."""
+
+    fatigue: float = 1.0
+    tremor_phase: float = 0.0
+
+
+@dataclass(frozen=True)
+class PatientParams:
+    subject: Subject = field(default_factory=Subject)
+    task: CurlTask = field(default_factory=CurlTask)
+    healthy: HealthyArm = field(default_factory=HealthyArm)
+    affected: AffectedArm = field(default_factory=AffectedArm)
+
+
+def affected_initial_state(params: PatientParams, rng: np.random.Generator) -> AffectedState:
+    return AffectedState(fatigue=1.0, tremor_phase=float(rng.uniform(0.0, 2.0 * math.pi)))
+
+
+def participation(arm: AffectedArm, t: float) -> float:
+    value = 1.0
+    for start, p in arm.schedule:
+        if t >= start:
+            value = p
+        else:
+            break
+    return value
+
+
+@dataclass(frozen=True)
+class AffectedOutputs:
+    """human_torque τ_h (N·m), its voluntary part, the intended angle θ_int (rad), the effort (0…1)."""
+
+    human_torque: float
+    voluntary_torque: float
+    intended: float
+    effort: float
+
+
+def affected_step(params: PatientParams, state: AffectedState, t: float, theta_j: float, omega_j: float,
+                  dt: float) -> tuple[AffectedOutputs, AffectedState]:
+    """The affected arm's torque at time t given the link's angle/velocity; fatigue advanced by dt."""
+    arm, subject = params.affected, params.subject
+    th_i, w_i, a_i = curl_reference_scalar(params.task, t - arm.delay_s)
+    drive = (subject.forearm_inertia * a_i + subject.forearm_gravity * math.sin(theta_j)
+             + arm.kp * (th_i - theta_j) + arm.kd * (w_i - omega_j))
+    drive = min(max(drive, -arm.tau_ext_max), arm.tau_flex_max)
+    strength = (1.0 - arm.impairment) * state.fatigue * participation(arm, t)
+    voluntary = strength * drive
+    tremor = arm.tremor_amplitude * math.sin(2.0 * math.pi * arm.tremor_frequency_hz * t + state.tremor_phase)
+    spastic = arm.spasticity * max(-omega_j - arm.spasticity_threshold, 0.0)
+    effort = abs(drive) / (arm.tau_flex_max if drive >= 0 else arm.tau_ext_max)
+    fatigue = state.fatigue + dt * (-arm.fatigue_rate * effort + arm.recovery_rate * (1.0 - state.fatigue))
+    fatigue = min(max(fatigue, arm.fatigue_floor), 1.0)
+    out = AffectedOutputs(human_torque=voluntary + tremor + spastic, voluntary_torque=voluntary,
+                          intended=th_i, effort=effort)
+    return out, AffectedState(fatigue=fatigue, tremor_phase=state.tremor_phase)
