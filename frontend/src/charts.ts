@@ -27,6 +27,8 @@ interface HLine {
   value: number;
   label: string;
   color: string;
+  /** Which end of the line carries the label. */
+  align: "left" | "right";
 }
 
 interface ChartDef {
@@ -56,8 +58,8 @@ export function thresholdsFromParams(params: Record<string, unknown> | null | un
   return {
     rA: deg("R_a_deg", "R_a"),
     rP: deg("R_p_deg", "R_p"),
-    tpiLow: num(p["tpi_low"]) ?? num(p["tpi_threshold_low"]) ?? 0.1,
-    tpiHigh: num(p["tpi_high"]) ?? num(p["tpi_threshold_high"]) ?? 0.9,
+    tpiLow: num(p["robot_threshold"]) ?? 0.1,
+    tpiHigh: num(p["patient_threshold"]) ?? 0.9,
   };
 }
 
@@ -192,11 +194,11 @@ function chartDefs(th: ThresholdParams): ChartDef[] {
 function hLines(def: ChartDef, th: ThresholdParams): HLine[] {
   if (def.id !== "tpi") return [];
   const out: HLine[] = [
-    { scale: "tpi", value: th.tpiHigh ?? 0.9, label: `TPI ${th.tpiHigh ?? 0.9}`, color: MODES[0].color },
-    { scale: "tpi", value: th.tpiLow ?? 0.1, label: `TPI ${th.tpiLow ?? 0.1}`, color: MODES[2].color },
+    { scale: "tpi", value: th.tpiHigh ?? 0.9, label: `TPI ${th.tpiHigh ?? 0.9}`, color: "#237a35", align: "left" },
+    { scale: "tpi", value: th.tpiLow ?? 0.1, label: `TPI ${th.tpiLow ?? 0.1}`, color: "#b32d2d", align: "left" },
   ];
-  if (th.rA !== undefined) out.push({ scale: "err", value: th.rA, label: `R_a ${+th.rA.toFixed(2)}°`, color: "#4b5563" });
-  if (th.rP !== undefined) out.push({ scale: "err", value: th.rP, label: `R_p ${+th.rP.toFixed(2)}°`, color: "#111827" });
+  if (th.rA !== undefined) out.push({ scale: "err", value: th.rA, label: `R_a ${+th.rA.toFixed(2)}°`, color: "#4b5563", align: "right" });
+  if (th.rP !== undefined) out.push({ scale: "err", value: th.rP, label: `R_p ${+th.rP.toFixed(2)}°`, color: "#111827", align: "right" });
   return out;
 }
 
@@ -209,7 +211,6 @@ function hLinePlugin(lines: HLine[]): uPlot.Plugin {
         ctx.save();
         ctx.lineWidth = 1 * devicePixelRatio;
         ctx.font = `${11 * devicePixelRatio}px system-ui, sans-serif`;
-        ctx.textAlign = "right";
         ctx.textBaseline = "bottom";
         for (const l of lines) {
           if (!u.scales[l.scale]) continue;
@@ -222,7 +223,9 @@ function hLinePlugin(lines: HLine[]): uPlot.Plugin {
           ctx.lineTo(left + width, y);
           ctx.stroke();
           ctx.fillStyle = l.color;
-          ctx.fillText(l.label, left + width - 4, y - 2);
+          ctx.textAlign = l.align;
+          const pad = 4 * devicePixelRatio;
+          ctx.fillText(l.label, l.align === "left" ? left + pad : left + width - pad, y - 2);
         }
         ctx.restore();
       },
@@ -236,7 +239,7 @@ function formatTimeTick(v: number, span: number): string {
     const s = Math.round(v - m * 60);
     return `${m}:${String(s).padStart(2, "0")}`;
   }
-  return `${+v.toFixed(span < 5 ? 1 : 0)} s`;
+  return `${+v.toFixed(span < 5 ? 2 : 1)} s`;
 }
 
 export interface SessionChartsOptions {
@@ -398,6 +401,9 @@ export class SessionCharts {
       const def = this.defs[i];
       const data: uPlot.AlignedData = [dec.x, ...def.lines.map((l) => dec.ys[idx.get(l.key)!])];
       p.setData(data, true);
+      // With the pointer off the chart, the legend shows the newest values.
+      const n = dec.x.length;
+      if (n && !(p.cursor.left !== undefined && p.cursor.left >= 0)) p.setLegend({ idx: n - 1 }, false);
     });
   }
 

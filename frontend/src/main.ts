@@ -39,6 +39,7 @@ setChildren(rootEl, skip, header, main);
 let cleanups: Array<() => void> = [];
 let abort: AbortController | null = null;
 let renderToken = 0;
+let navigations = 0;
 
 function runCleanups(): void {
   const fns = cleanups;
@@ -140,8 +141,17 @@ async function onRoute(match: RouteMatch<RouteName> | null, url: string): Promis
   const page = h("div", { class: "page" });
   setChildren(main, page);
   const fn = match ? PAGES[match.name as Exclude<RouteName, "home">] : notFoundPage;
+  // After an in-app navigation, move keyboard/screen-reader focus to the new page.
+  const focusPage = navigations++ > 0;
   try {
     await fn(page, ctx);
+    if (focusPage && token === renderToken && !page.contains(document.activeElement)) {
+      const heading = page.querySelector("h1") as HTMLElement | null;
+      if (heading) {
+        heading.tabIndex = -1;
+        heading.focus({ preventScroll: true });
+      }
+    }
   } catch (e) {
     if (ac.signal.aborted || (e instanceof Error && e.name === "AbortError")) return;
     console.error(e);

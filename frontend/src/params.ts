@@ -36,13 +36,16 @@ const UNIT_DISPLAY: Record<string, { unit: string; scale: number }> = {
   "deg/s": { unit: "°/s", scale: 1 },
 };
 
-/** "R_a_deg" → "R a"; "stiffness_max" → "Stiffness max" (used when the schema has no title). */
+/**
+ * A label from a parameter name when the schema has no title: symbols stay
+ * symbols ("R_a_deg" → "R_a", "K_d_min" → "K_d_min", "v_m" → "v_m"), words become
+ * words ("stiffness_rate_limit" → "Stiffness rate limit"). The unit is shown apart.
+ */
 export function humanize(name: string): string {
-  const words = name
-    .replace(/_(deg|rad)$/i, "")
-    .split("_")
-    .filter(Boolean);
+  const base = name.replace(/_(deg|rad)$/i, "");
+  const words = base.split("_").filter(Boolean);
   if (!words.length) return name;
+  if (words[0].length <= 2) return base; // a symbol such as R_a, K_d, k1, v_m
   const s = words.join(" ");
   return s.charAt(0).toUpperCase() + s.slice(1);
 }
@@ -58,7 +61,7 @@ function kindOf(p: ParamProperty): FieldKind {
 
 function scaled(v: unknown, scale: number): number | null {
   if (typeof v !== "number" || !Number.isFinite(v)) return null;
-  return scale === 1 ? v : roundDisplay(v * scale, 7);
+  return roundDisplay(v * scale, scale === 1 ? 10 : 7);
 }
 
 /** Round away float noise (0.1 + 0.2 → 0.3; 2.0943951 rad → 120°). */
@@ -99,7 +102,7 @@ export function fieldsFromSchema(schema: ParamsSchema | null | undefined): Field
   });
 }
 
-function withUnit(v: number, unit: string): string {
+export function withUnit(v: number | string, unit: string): string {
   if (!unit) return String(v);
   return unit === "°" || unit.startsWith("°/") ? `${v}${unit}` : `${v} ${unit}`;
 }
@@ -162,6 +165,16 @@ export function checkParams(fields: readonly FieldSpec[], raw: Record<string, st
     else if (!r.omit) values[f.name] = r.value;
   }
   return { values, errors };
+}
+
+/** Schema defaults (data units) under the given values: what the controller actually ran with. */
+export function withDefaults(
+  schema: ParamsSchema | null | undefined,
+  values: Record<string, unknown> | null | undefined,
+): Record<string, unknown> {
+  const out: Record<string, unknown> = {};
+  for (const [k, p] of Object.entries(schema?.properties ?? {})) if (p.default !== undefined) out[k] = p.default;
+  return { ...out, ...(values ?? {}) };
 }
 
 /** A number shown in display units from a stored data value (e.g. a session's params). */

@@ -185,13 +185,18 @@ export class Router<N extends string = string> {
     this.history.replaceState(null, "", this.location.pathname + (s ? `?${s}` : ""));
   }
 
+  private lastUrl: string | null = null;
+
   resolve(): void {
     const url = this.currentUrl();
+    this.lastUrl = url;
     this.current = this.match(url);
     this.handler(this.current, url);
   }
 
   private onPopState = (): void => {
+    // A change of the hash alone (e.g. the skip link) is not a new page.
+    if (this.currentUrl() === this.lastUrl) return;
     this.resolve();
   };
 

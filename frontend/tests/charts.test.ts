@@ -29,5 +29,6 @@ describe("chart columns", () => {
     expect(rad.rA).toBeCloseTo(5);
     expect(rad.rP).toBeUndefined();
     expect(thresholdsFromParams(null)).toEqual({ rA: undefined, rP: undefined, tpiLow: 0.1, tpiHigh: 0.9 });
+    expect(thresholdsFromParams({ patient_threshold: 0.8, robot_threshold: 0.2 })).toMatchObject({ tpiLow: 0.2, tpiHigh: 0.8 });
   });
 });

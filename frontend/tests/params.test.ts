@@ -25,7 +25,7 @@ describe("fieldsFromSchema", () => {
     expect(fields.map((f) => f.name)).toEqual(["R_a_deg", "R_p_deg", "K_max", "theta_max", "window", "bilateral", "side", "gain"]);
     expect(by("R_a_deg")).toMatchObject({
       kind: "number",
-      label: "R a",
+      label: "R_a",
       unit: "°",
       dataUnit: "deg",
       default: 5,
@@ -52,7 +52,9 @@ describe("fieldsFromSchema", () => {
 
   it("humanizes names", () => {
     expect(humanize("stiffness_max")).toBe("Stiffness max");
-    expect(humanize("R_p_deg")).toBe("R p");
+    expect(humanize("R_p_deg")).toBe("R_p");
+    expect(humanize("K_d_min")).toBe("K_d_min");
+    expect(humanize("patient_threshold")).toBe("Patient threshold");
   });
 
   it("describes bounds", () => {
@@ -74,17 +76,17 @@ describe("checkParam", () => {
   });
 
   it("refuses out-of-range values naming the bound", () => {
-    expect(checkParam(by("R_a_deg"), "60")).toEqual({ ok: false, error: "R a must be at most 50° (maximum)." });
-    expect(checkParam(by("R_a_deg"), "0")).toEqual({ ok: false, error: "R a must be at least 0.1° (minimum)." });
-    expect(checkParam(by("K_max"), "200")).toEqual({ ok: false, error: "K max must be at most 119.49 N·m/rad (maximum)." });
+    expect(checkParam(by("R_a_deg"), "60")).toEqual({ ok: false, error: "R_a must be at most 50° (maximum)." });
+    expect(checkParam(by("R_a_deg"), "0")).toEqual({ ok: false, error: "R_a must be at least 0.1° (minimum)." });
+    expect(checkParam(by("K_max"), "200")).toEqual({ ok: false, error: "K_max must be at most 119.49 N·m/rad (maximum)." });
     expect(checkParam(by("gain"), "0")).toEqual({ ok: false, error: "Gain must be greater than 0." });
     expect(checkParam(by("theta_max"), "140")).toEqual({ ok: false, error: "Theta max must be at most 135° (maximum)." });
   });
 
   it("refuses non-numbers, fractions for integers, missing required values", () => {
-    expect(checkParam(by("R_a_deg"), "abc")).toMatchObject({ ok: false, error: "R a must be a number." });
+    expect(checkParam(by("R_a_deg"), "abc")).toMatchObject({ ok: false, error: "R_a must be a number." });
     expect(checkParam(by("window"), "2.5")).toMatchObject({ ok: false, error: "Window must be a whole number." });
-    expect(checkParam(by("R_a_deg"), "  ")).toMatchObject({ ok: false, error: "R a is required." });
+    expect(checkParam(by("R_a_deg"), "  ")).toMatchObject({ ok: false, error: "R_a is required." });
     expect(checkParam(by("gain"), "")).toEqual({ ok: true, value: undefined, omit: true });
   });
 

@@ -73,6 +73,9 @@ describe("Router", () => {
     expect(r.current?.query.get("q")).toBe("x");
     r.navigate("/login", { replace: true });
     expect(env.history.replaceState).toHaveBeenCalledWith(null, "", "/login");
+    env.loc.hash = "#main"; // a hash-only change is not a new page
+    env.target.dispatchEvent(new Event("popstate"));
+    expect(seen.length).toBe(3);
     env.loc.pathname = "/nowhere";
     env.target.dispatchEvent(new Event("popstate"));
     expect(seen).toEqual(["session:12", "patients:", "login:", null]);

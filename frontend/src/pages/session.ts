@@ -5,7 +5,7 @@ import { SessionCharts, thresholdsFromParams } from "../charts";
 import { h, messageBox, setChildren } from "../dom";
 import { CONNECTION_LABELS, LiveConnection, liveUrl, type ConnectionState } from "../live";
 import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
-import { displayParam, fieldsFromSchema, type FieldSpec } from "../params";
+import { displayParam, fieldsFromSchema, withDefaults, withUnit, type FieldSpec } from "../params";
 import { LIVE_STATUSES, SERIES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
 import { facts, statusBadge, table } from "../ui";
 import { fmt, formatDateTime, formatDuration, RAD_TO_DEG, sessionDurationSeconds } from "../units";
@@ -166,7 +166,7 @@ async function renderLive(
   };
   const viewerBox = h("div", { class: "viewer" }, h("p", { class: "muted" }, "Loading the 3D view…"));
   const events = new EventList(true);
-  const thresholds = thresholdsFromParams(session.params);
+  const thresholds = thresholdsFromParams(withDefaults(ctl?.params_schema, session.params));
   const charts = new SessionCharts({ live: true, windowSec: LIVE_WINDOW_S, thresholds });
   liveCleanups.push(() => charts.destroy());
 
@@ -442,10 +442,15 @@ async function renderReview(
   const specBy = new Map(specs.map((s) => [s.name, s]));
   const statusEl = statusBadge(session.status, "session-status");
 
-  const paramRows = Object.entries(session.params ?? {}).map(([k, v]) => {
+  const given = session.params ?? {};
+  const paramLabel = (k: string) => {
     const spec = specBy.get(k);
-    return [spec ? `${spec.label} (${k})` : k, displayParam(spec, v)] as [string, string];
-  });
+    return spec && spec.label !== k ? `${spec.label} (${k})` : k;
+  };
+  const paramRows = Object.entries(given).map(([k, v]) => [paramLabel(k), displayParam(specBy.get(k), v)] as [string, string]);
+  const defaultRows = specs
+    .filter((s) => !(s.name in given) && s.default !== null)
+    .map((s) => [paramLabel(s.name), s.kind === "number" || s.kind === "integer" ? withUnit(s.default as number, s.unit) : String(s.default)] as [string, string]);
 
   const events = new EventList(false);
   let eventsBlock: HTMLElement;
@@ -505,7 +510,17 @@ async function renderReview(
           "section",
           { class: "card", "aria-labelledby": "params-title" },
           h("h2", { id: "params-title" }, "Parameters"),
-          paramRows.length ? table("session-params", "Parameters", ["Parameter", "Value"], paramRows) : h("p", { class: "muted" }, "Defaults (none given)."),
+          paramRows.length
+            ? table("session-params", "Parameters set for this session", ["Parameter", "Value"], paramRows)
+            : h("p", { class: "muted" }, "No parameter was set: the controller's defaults were used."),
+          defaultRows.length
+            ? h(
+                "details",
+                { class: "defaults" },
+                h("summary", null, `Defaults of the ${defaultRows.length} other parameters`),
+                table("session-param-defaults", "Controller defaults", ["Parameter", "Default"], defaultRows),
+              )
+            : null,
           h("h3", null, "Time in each mode"),
           modeSummary,
           h("div", { class: "mode-box mode-box-small" }, h("div", { class: "label" }, "Last mode"), modeEl),
@@ -525,7 +540,7 @@ async function renderReview(
     setChildren(chartsBox, h("p", { class: "muted" }, "No telemetry was recorded for this session."));
     return;
   }
-  const charts = new SessionCharts({ live: false, thresholds: thresholdsFromParams(session.params) });
+  const charts = new SessionCharts({ live: false, thresholds: thresholdsFromParams(withDefaults(ctl?.params_schema, session.params)) });
   ctx.onCleanup(() => charts.destroy());
   setChildren(chartsBox, charts.el);
   charts.mount();

@@ -1,7 +1,7 @@
 import type { PageContext } from "../app";
 import { ApiError, describeError } from "../api";
 import { h, messageBox, setChildren } from "../dom";
-import { checkParam, describeBounds, fieldsFromSchema, type FieldSpec } from "../params";
+import { checkParam, describeBounds, fieldsFromSchema, withUnit, type FieldSpec } from "../params";
 import type { ControllerInfo, Device, Patient } from "../types";
 import { debounce, field, type Field } from "../ui";
 
@@ -227,15 +227,17 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     const hintParts = [
       spec.description,
       bounds ? `Allowed: ${bounds}.` : "",
-      spec.default !== null && spec.kind !== "boolean" ? `Default: ${spec.default}${spec.unit ? ` ${spec.unit}` : ""}.` : "",
+      spec.default !== null && spec.kind !== "boolean" ? `Default: ${withUnit(spec.default as number | string, spec.unit)}.` : "",
     ].filter(Boolean);
     const label = h("span", null, spec.label, h("span", { class: "param-name" }, ` ${spec.name}`));
     const f = field(label, input, { unit: spec.unit || undefined, hint: hintParts.join(" ") || undefined });
     if (spec.kind === "boolean") f.wrap.classList.add("field-check");
-    input.addEventListener("change", () => validateOne(spec, f));
-    input.addEventListener("input", () => {
-      if (f.wrap.classList.contains("has-error")) validateOne(spec, f);
-    });
+    // Check while typing (debounced), not on blur: a message appearing on blur
+    // shifts the layout under the pointer and makes a click on Start miss.
+    const later = debounce(() => validateOne(spec, f), 300);
+    input.addEventListener("input", later);
+    if (spec.kind === "boolean" || spec.kind === "enum") input.addEventListener("change", () => validateOne(spec, f));
+    ctx.onCleanup(later.cancel);
     return f;
   }
 
@@ -267,7 +269,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     const problems: string[] = [];
     let firstBad: HTMLElement | null = null;
     const bad = (el: HTMLElement, text: string) => {
-      problems.push(text);
+      problems.push(text.replace(/[.\s]+$/, ""));
       firstBad = firstBad ?? el;
     };
     const pid = Number(patientSel.value);
@@ -351,7 +353,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       first?.focus();
       startMsg.error(
         placed
-          ? `Not started: the server refused a value (${e.message}). Correct the highlighted field and press Start again.`
+          ? `Not started: the server refused a value (${items.map((fe) => fe.message.replace(/[.\s]+$/, "")).join("; ")}). Correct the highlighted field and press Start again.`
           : describeError(e, { 422: "Check the parameters and press Start again." }),
       );
       return;
