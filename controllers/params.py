@@ -1,0 +1,90 @@
+"""Schema-driven parameter validation shared by the controller registry.
+
+A parameter schema is a JSON Schema object whose properties carry ``type`` ("number", "integer",
+"boolean", "string", or a list with "null"), optional ``minimum`` / ``maximum`` / ``exclusiveMinimum`` /
+``enum``, ``default``, ``unit`` and ``description``. The bounds are defined once, there; this module
+derives the checks and the error messages from it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+
+class ParameterError(ValueError):
+    """A parameter value is unknown, of the wrong type or out of range; the message names it and the bound."""
+
+
+def fmt(value: Any) -> str:
+    """Number formatting for messages: 40 -> "40", 0.1 -> "0.1", None -> "null"."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return f"{value:g}"
+    return repr(value)
+
+
+def _unit(spec: Mapping[str, Any]) -> str:
+    unit = spec.get("unit")
+    return f" ({unit})" if unit else ""
+
+
+def _types(spec: Mapping[str, Any]) -> list[str]:
+    t = spec.get("type", "number")
+    return list(t) if isinstance(t, (list, tuple)) else [t]
+
+
+def check_value(name: str, value: Any, spec: Mapping[str, Any]) -> Any:
+    """Validate one value against its property schema; return it (ints widened to float for "number")."""
+    types = _types(spec)
+    if value is None:
+        if "null" in types:
+            return None
+        raise ParameterError(f"{name} must not be null")
+    if "enum" in spec:
+        if value not in spec["enum"]:
+            allowed = ", ".join(fmt(v) for v in spec["enum"])
+            raise ParameterError(f"{name} = {fmt(value)} is not one of {allowed}")
+        return value
+    if "boolean" in types:
+        if not isinstance(value, bool):
+            raise ParameterError(f"{name} must be true or false, got {fmt(value)}")
+        return value
+    if "string" in types:
+        if not isinstance(value, str):
+            raise ParameterError(f"{name} must be a string, got {fmt(value)}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{name} must be a number, got {fmt(value)}")
+    if "integer" in types and not float(value).is_integer():
+        raise ParameterError(f"{name} = {fmt(value)} must be an integer")
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} = {fmt(value)} is not a finite number")
+    unit = _unit(spec)
+    if "minimum" in spec and value < spec["minimum"]:
+        raise ParameterError(f"{name} = {fmt(value)} is below its minimum {fmt(spec['minimum'])}{unit}")
+    if "exclusiveMinimum" in spec and value <= spec["exclusiveMinimum"]:
+        raise ParameterError(f"{name} = {fmt(value)} must be above {fmt(spec['exclusiveMinimum'])}{unit}")
+    if "maximum" in spec and value > spec["maximum"]:
+        raise ParameterError(f"{name} = {fmt(value)} is above its maximum {fmt(spec['maximum'])}{unit}")
+    return int(value) if "integer" in types else float(value)
+
+
+def validate(schema: Mapping[str, Any], values: Mapping[str, Any], *, what: str = "controller") -> dict[str, Any]:
+    """Check every given key against ``schema["properties"]``; unknown keys are refused. Returns a new dict
+    of the given (validated) values only; defaults are the caller's business."""
+    if not isinstance(values, Mapping):
+        raise ParameterError(f"parameters for {what} must be an object")
+    props = schema["properties"]
+    unknown = sorted(set(values) - set(props))
+    if unknown:
+        raise ParameterError(f"unknown parameter {unknown[0]!r} for {what}")
+    return {k: check_value(k, v, props[k]) for k, v in values.items()}
+
+
+def defaults(schema: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``default`` of every property."""
+    return {k: p["default"] for k, p in schema["properties"].items() if "default" in p}

@@ -1,0 +1,88 @@
+"""Position-based impedance (TPI eq. 24-26) and the reference filter that feeds the backstepping law.
+
+Reading (SCIENCE.md): the deflection Delta = theta_jd - theta_jr of the compliant reference from the
+healthy-arm reference obeys  M_m Delta'' + B_m Delta' + K_m Delta = tau_h_hat,  K_m = K^TPI,
+B_m = v_m sqrt(K_m). A positive (flexing) human torque gives a positive Delta: the device yields in the
+direction the patient pushes, by tau_h / K_m at rest. Units: rad, N m, N m/rad, kg m^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ImpedanceState:
+    """Deflection Delta (rad) and its rate (rad/s)."""
+
+    delta: float = 0.0
+    ddelta: float = 0.0
+
+
+def impedance_accel(delta: float, ddelta: float, tau_h: float, M_m: float, K_m: float, v_m: float) -> float:
+    """Delta'' from eq. 24 (rad/s^2)."""
+    return (tau_h - v_m * math.sqrt(K_m) * ddelta - K_m * delta) / M_m
+
+
+def impedance_step(state: ImpedanceState, tau_h: float, dt: float, M_m: float, K_m: float, v_m: float) -> ImpedanceState:
+    """Advance the admittance by dt (RK4) with tau_h (N m) and K_m (N m/rad) held over the step."""
+    def f(d: float, dd: float) -> tuple[float, float]:
+        return dd, impedance_accel(d, dd, tau_h, M_m, K_m, v_m)
+
+    d0, v0 = state.delta, state.ddelta
+    k1 = f(d0, v0)
+    k2 = f(d0 + 0.5 * dt * k1[0], v0 + 0.5 * dt * k1[1])
+    k3 = f(d0 + 0.5 * dt * k2[0], v0 + 0.5 * dt * k2[1])
+    k4 = f(d0 + dt * k3[0], v0 + dt * k3[1])
+    return ImpedanceState(
+        d0 + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+        v0 + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+    )
+
+
+@dataclass(frozen=True)
+class ReferenceFilterState:
+    """Smoothed reference y and its first three derivatives (rad, rad/s, rad/s^2, rad/s^3)."""
+
+    y: float = 0.0
+    y1: float = 0.0
+    y2: float = 0.0
+    y3: float = 0.0
+
+
+def _ref_coeffs(p: float) -> tuple[float, float, float, float]:
+    # (s + p)^4 = s^4 + 4p s^3 + 6p^2 s^2 + 4p^3 s + p^4
+    return 4.0 * p, 6.0 * p * p, 4.0 * p ** 3, p ** 4
+
+
+def reference_jerk_rate(s: ReferenceFilterState, u: float, du: float, p: float) -> float:
+    """y'''' of the filter y'''' = -c3 y''' - c2 y'' - c1 (y' - u') - c0 (y - u)."""
+    c3, c2, c1, c0 = _ref_coeffs(p)
+    return -c3 * s.y3 - c2 * s.y2 - c1 * (s.y1 - du) - c0 * (s.y - u)
+
+
+def reference_filter_step(s: ReferenceFilterState, u: float, du: float, dt: float, p: float) -> ReferenceFilterState:
+    """Advance the 4th-order reference filter by dt (RK4; u extrapolated as u + du t over the step).
+
+    Transfer (c1 s + c0) / (s + p)^4 with the reference rate fed forward: a ramp is followed without lag,
+    a sinusoid of frequency w with a relative error of about 6 (w / p)^2. The states are exact
+    derivatives of the filtered reference, which the backstepping law needs up to 4th order. p in rad/s.
+    """
+    def f(x: ReferenceFilterState, t: float) -> ReferenceFilterState:
+        return ReferenceFilterState(x.y1, x.y2, x.y3, reference_jerk_rate(x, u + du * t, du, p))
+
+    def add(x: ReferenceFilterState, k: ReferenceFilterState, h: float) -> ReferenceFilterState:
+        return ReferenceFilterState(x.y + h * k.y, x.y1 + h * k.y1, x.y2 + h * k.y2, x.y3 + h * k.y3)
+
+    k1 = f(s, 0.0)
+    k2 = f(add(s, k1, 0.5 * dt), 0.5 * dt)
+    k3 = f(add(s, k2, 0.5 * dt), 0.5 * dt)
+    k4 = f(add(s, k3, dt), dt)
+    h = dt / 6.0
+    return ReferenceFilterState(
+        s.y + h * (k1.y + 2 * k2.y + 2 * k3.y + k4.y),
+        s.y1 + h * (k1.y1 + 2 * k2.y1 + 2 * k3.y1 + k4.y1),
+        s.y2 + h * (k1.y2 + 2 * k2.y2 + 2 * k3.y2 + k4.y2),
+        s.y3 + h * (k1.y3 + 2 * k2.y3 + 2 * k3.y3 + k4.y3),
+    )

@@ -1,0 +1,93 @@
+"""Parameter schema of the TPI controller: the one place that defines units, bounds and descriptions.
+
+Defaults are read from :class:`TpiParams` so the schema and the dataclass cannot disagree. Two subject keys
+(body_mass_kg, forearm_hand_length_m) are not fields: they scale the forearm and elbow model
+(:meth:`TpiParams.for_subject`); explicit m_f, l_f, M_m still override.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any, Mapping
+
+from ..params import ParameterError, fmt, validate
+from .controller import TpiParams
+from .index import MODES
+
+# name: (unit, minimum, maximum, description); minimum None -> exclusiveMinimum 0
+_NUMBERS: dict[str, tuple[str, float | None, float, str]] = {
+    "R_a_deg": ("deg", 0.1, 30.0, "Radius of the patient-active region: TPI stays near 1 while |theta_e| < R_a."),
+    "R_p_deg": ("deg", 0.2, 90.0, "Radius of the patient-passive region: TPI near 0 beyond it (must exceed R_a)."),
+    "K_d_min": ("N·m/rad", 0.1, 50.0, "Minimal reference stiffness used to calibrate a (TPI = 0.5 midway between R_a and R_p)."),
+    "alpha": ("N·m/rad", 0.0, 100.0, "Slope of K_d = alpha·STI/sti_ref_torque + beta (paper: 10)."),
+    "beta": ("N·m/rad", 0.0, 50.0, "Offset of K_d = alpha·STI/sti_ref_torque + beta (paper: 1)."),
+    "sti_ref_torque": ("N·m", 0.1, 100.0, "Torque that normalises STI in the K_d map (fits the paper's Table I)."),
+    "sigma_min": ("N·m/rad", 0.0, 500.0, "Minimal (inherent) VSA stiffness; lower clip of K^TPI."),
+    "k_max": ("N·m/rad", 0.0, 500.0, "Maximal VSA stiffness; upper clip of K^TPI (must exceed sigma_min)."),
+    "v_m": ("N·m·s/rad per √(N·m/rad)", 0.0, 10.0, "Admittance damping factor: B_m = v_m·√K_m."),
+    "M_m": ("kg·m²", 0.001, 10.0, "Admittance inertia (default: forearm J_h = 2/3·m_f·l_f²)."),
+    "patient_threshold": ("", 0.5, 0.999, "TPI above this is shown as patient-in-charge."),
+    "robot_threshold": ("", 0.001, 0.5, "TPI below this is shown as robot-in-charge (must be below patient_threshold)."),
+    "stiffness_rate_limit": ("N·m/rad/s", 1.0, 2000.0, "Maximal rate of change of the stiffness set-point."),
+    "patient_R_a_deg": ("deg", 1.0, 180.0, "R_a used when patient-in-charge is forced (paper: 50)."),
+    "patient_R_p_deg": ("deg", 2.0, 360.0, "R_p used when patient-in-charge is forced (paper: 100)."),
+    "robot_R_a_deg": ("deg", 0.01, 5.0, "R_a used when robot-in-charge is forced (paper: 0.1)."),
+    "robot_R_p_deg": ("deg", 0.02, 10.0, "R_p used when robot-in-charge is forced (paper: 0.2)."),
+    "k1": ("1/s", 0.01, 1000.0, "Backstepping gain, link position error (paper: 0.68)."),
+    "k2": ("1/s", 0.01, 1000.0, "Backstepping gain, link velocity error (paper: 0.42)."),
+    "k3": ("1/s", 0.01, 1000.0, "Backstepping gain, motor position error (paper: 100)."),
+    "k4": ("1/s", 0.01, 1000.0, "Backstepping gain, motor velocity error (paper: 50)."),
+    "J_j": ("kg·m²", 0.01, 10.0, "Inertia of device link plus forearm (paper: 0.53)."),
+    "B_j": ("N·m·s/rad", 0.0, 10.0, "Damping of the link (paper: 0.24)."),
+    "J_1": ("kg·m²", 1e-5, 1.0, "Main motor inertia reflected to the joint (paper: 0.0052)."),
+    "B_1": ("N·m·s/rad", 0.0, 1.0, "Main motor damping reflected to the joint (paper: 0.0021)."),
+    "m_f": ("kg", 0.1, 10.0, "Forearm-and-hand mass (0.022 × body mass)."),
+    "l_f": ("m", 0.05, 0.6, "Elbow to forearm-and-hand centre of mass (0.682 × forearm-and-hand length)."),
+    "torque_filter_hz": ("Hz", 1.0, 200.0, "Bandwidth of the sensorless human-torque estimate (2nd-order filter)."),
+    "reference_filter_bandwidth": ("rad/s", 5.0, 500.0, "Pole of the 4th-order filter giving the reference derivatives."),
+    "stiffness_derivative_filter_hz": ("Hz", 0.5, 100.0, "Bandwidth of the filtered rate of the measured stiffness."),
+}
+_SUBJECT: dict[str, tuple[str, float, float, float, str]] = {
+    "body_mass_kg": ("kg", 20.0, 250.0, 70.0, "Patient body mass: scales m_f, M_m and the elbow model."),
+    "forearm_hand_length_m": ("m", 0.25, 0.7, 0.45, "Elbow to fingertip length: scales l_f, M_m and the elbow model."),
+}
+_ORDERED = (("R_a_deg", "R_p_deg"), ("patient_R_a_deg", "patient_R_p_deg"), ("robot_R_a_deg", "robot_R_p_deg"),
+            ("sigma_min", "k_max"), ("robot_threshold", "patient_threshold"))
+
+
+def params_schema() -> dict[str, Any]:
+    """JSON Schema (draft 2020-12 shape) of the TPI parameters; every property has type, unit, default and
+    description, numbers also minimum / maximum."""
+    base = TpiParams()
+    props: dict[str, Any] = {}
+    for name, (unit, lo, hi, text) in _NUMBERS.items():
+        props[name] = {"type": "number", "unit": unit, "minimum": lo, "maximum": hi,
+                       "default": float(getattr(base, name)), "description": text}
+    props["forced_mode"] = {
+        "type": ["string", "null"], "enum": [None, *MODES], "unit": "", "default": None,
+        "description": "Force a mode by region radii (null: the mode follows TPI).",
+    }
+    for name, (unit, lo, hi, default, text) in _SUBJECT.items():
+        props[name] = {"type": "number", "unit": unit, "minimum": lo, "maximum": hi, "default": default,
+                       "description": text}
+    missing = {f.name for f in fields(TpiParams)} - set(props) - {"elbow"}
+    assert not missing, f"schema lacks {missing}"
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "TPI variable stiffness control",
+            "type": "object", "properties": props, "additionalProperties": False}
+
+
+def make_tpi_params(values: Mapping[str, Any] | None = None) -> TpiParams:
+    """Validate a parameter dict (unknown keys and out-of-range values raise ParameterError) and build TpiParams."""
+    schema = params_schema()
+    given = validate(schema, values or {}, what="controller 'tpi'")
+    props = schema["properties"]
+    merged = {k: given.get(k, p["default"]) for k, p in props.items()}
+    for lo_key, hi_key in _ORDERED:
+        if not merged[hi_key] > merged[lo_key]:
+            unit = props[hi_key]["unit"]
+            raise ParameterError(f"{hi_key} = {fmt(merged[hi_key])} must be above {lo_key} = {fmt(merged[lo_key])}"
+                                 + (f" ({unit})" if unit else ""))
+    fieldset = {k: v for k, v in given.items() if k not in _SUBJECT}
+    if any(k in given for k in _SUBJECT):
+        return TpiParams.for_subject(merged["body_mass_kg"], merged["forearm_hand_length_m"], **fieldset)
+    return TpiParams(**fieldset)
