@@ -1,4 +1,5 @@
-"""sEMG conditioning (SCIENCE.md section 1): [notch] -> band-pass -> full-wave rectification -> low-pass.
+"""sEMG conditioning (SCIENCE.md section 1): [notch] -> band-pass -> full-wave rectification -> low-pass,
+or, instead of rectification and low-pass, a moving RMS (the Mapping paper's envelope).
 
 Batch (:func:`envelope`) and streaming (:func:`envelope_init` / :func:`envelope_step`, or the
 :class:`EnvelopeFilter` wrapper) share one design and one initial condition, so block-by-block output equals
@@ -24,6 +25,8 @@ class EnvelopeConfig:
 
     band_high is clipped to 0.45 fs so that the design stays below Nyquist (e.g. 450 Hz at 1000 Hz).
     notch_hz: None (off, default), or the mains frequency (50 or 60); notch_q: its quality factor.
+    method: "lowpass" (rectify + Butterworth low-pass, PPC) or "rms" (causal moving RMS over rms_window_s
+    seconds, Mapping paper; the first window fills from zero).
     """
 
     band_low: float = 25.0
@@ -33,16 +36,20 @@ class EnvelopeConfig:
     lowpass_order: int = 4
     notch_hz: float | None = None
     notch_q: float = 30.0
+    method: str = "lowpass"
+    rms_window_s: float = 0.1
 
 
 @dataclass(frozen=True)
 class EnvelopeDesign:
-    """Second-order sections of each stage for one sampling rate fs (Hz); notch None when off."""
+    """Second-order sections of each stage for one sampling rate fs (Hz); notch None when off;
+    rms_taps: moving-average taps of the RMS envelope (None for the low-pass method)."""
 
     fs: float
     bandpass: np.ndarray
     lowpass: np.ndarray
     notch: np.ndarray | None
+    rms_taps: np.ndarray | None = None
 
 
 def design(fs: float, **config) -> EnvelopeDesign:
@@ -63,16 +70,26 @@ def design(fs: float, **config) -> EnvelopeDesign:
             raise ValueError("notch_hz must be in (0, fs/2)")
         b, a = signal.iirnotch(cfg.notch_hz, cfg.notch_q, fs=fs)
         notch = signal.tf2sos(b, a)
-    return EnvelopeDesign(float(fs), bp, lp, notch)
+    taps = None
+    if cfg.method == "rms":
+        n = int(round(cfg.rms_window_s * fs))
+        if n < 1:
+            raise ValueError("rms_window_s is shorter than one sample")
+        taps = np.full(n, 1.0 / n)
+    elif cfg.method != "lowpass":
+        raise ValueError(f"method must be 'lowpass' or 'rms', got {cfg.method!r}")
+    return EnvelopeDesign(float(fs), bp, lp, notch, taps)
 
 
 @dataclass(frozen=True)
 class EnvelopeState:
-    """Filter memory per stage, each of shape (n_sections, channels, 2); None before the first sample."""
+    """Filter memory per stage, (n_sections, channels, 2) for the IIR stages and (channels, taps - 1) for
+    the RMS window; None before the first sample."""
 
     bandpass: np.ndarray | None = None
     lowpass: np.ndarray | None = None
     notch: np.ndarray | None = None
+    rms: np.ndarray | None = None
 
 
 def envelope_init() -> EnvelopeState:
@@ -99,7 +116,8 @@ def envelope_step(dsg: EnvelopeDesign, state: EnvelopeState, block: np.ndarray) 
         zi_notch = _steady_zi(dsg.notch, x0) if dsg.notch is not None else None
         zi_bp = _steady_zi(dsg.bandpass, x0)  # the notch has unit DC gain, so the band-pass sees x0 too
         zi_lp = np.zeros((dsg.lowpass.shape[0], x2.shape[0], 2))
-        state = EnvelopeState(zi_bp, zi_lp, zi_notch)
+        zi_rms = np.zeros((x2.shape[0], len(dsg.rms_taps) - 1)) if dsg.rms_taps is not None else None
+        state = EnvelopeState(zi_bp, zi_lp, zi_notch, zi_rms)
     if state.bandpass.shape[1] != x2.shape[0]:
         raise ValueError(f"block has {x2.shape[0]} channels, the filter state {state.bandpass.shape[1]}")
     y = x2
@@ -107,8 +125,13 @@ def envelope_step(dsg: EnvelopeDesign, state: EnvelopeState, block: np.ndarray) 
     if dsg.notch is not None:
         y, zn = signal.sosfilt(dsg.notch, y, axis=-1, zi=state.notch)
     y, zb = signal.sosfilt(dsg.bandpass, y, axis=-1, zi=state.bandpass)
+    if dsg.rms_taps is not None:
+        # FIR of non-negative taps on squares: never negative, so the square root is safe
+        ms, zr = signal.lfilter(dsg.rms_taps, [1.0], y * y, axis=-1, zi=state.rms)
+        y = np.sqrt(ms)
+        return (y[0] if one_d else y), EnvelopeState(zb, state.lowpass, zn, zr)
     y, zl = signal.sosfilt(dsg.lowpass, np.abs(y), axis=-1, zi=state.lowpass)
-    return (y[0] if one_d else y), EnvelopeState(zb, zl, zn)
+    return (y[0] if one_d else y), EnvelopeState(zb, zl, zn, None)
 
 
 def envelope(x: np.ndarray, fs: float, **config) -> np.ndarray:

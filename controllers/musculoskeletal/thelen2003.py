@@ -189,7 +189,12 @@ class Thelen2003Muscle:
         r_hi = residual(l_hi)
         if r_hi >= 0.0:  # no fibre force at tendon slack: slack equilibrium
             return self._state(a, l_mt, l_hi, True)
-        if residual(l_lo) <= 0.0:
+        # Tighter lower end: the fibre can pull at most F_o (a + f_p(l_hi)) along the tendon, so the tendon
+        # stretches at most by the strain of that force; at that fibre length R >= 0.
+        along_lo = along_hi - l_ts * tendon_strain_from_force(a + passive_force_length(l_hi / l_o))
+        if along_lo > self._along(l_lo):
+            l_lo = math.sqrt(along_lo * along_lo + w * w)
+        elif residual(l_lo) <= 0.0:
             return self._state(a, l_mt, l_lo, False)
         l_m = brentq(residual, l_lo, l_hi, xtol=1e-9 * l_o, rtol=1e-12)
         return self._state(a, l_mt, l_m, True)

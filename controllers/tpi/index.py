@@ -6,6 +6,8 @@ a in 1/(deg^2 * N m/rad) so that a * h * K_d is dimensionless.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.special import expit
 
@@ -37,6 +39,9 @@ def tpi_index(theta_e_deg, K_d, R_a: float, R_p: float, a: float):
     Evaluated as expit(R_a - a h K_d), which never overflows.
     """
     _check_radii(R_a, R_p)
+    if isinstance(theta_e_deg, (int, float)) and isinstance(K_d, (int, float)):  # scalar path of the loop
+        x = R_a - a * (theta_e_deg * theta_e_deg - R_a * R_a) * K_d
+        return 1.0 / (1.0 + math.exp(-x)) if x >= 0 else math.exp(x) / (1.0 + math.exp(x))
     th = np.asarray(theta_e_deg, dtype=float)
     h = th * th - R_a * R_a
     out = expit(R_a - a * h * np.asarray(K_d, dtype=float))
@@ -49,6 +54,8 @@ def tpi_stiffness(tpi, K_d, human_stiffness, sigma_min: float, k_max: float):
     human_stiffness = alpha * tau_h_hat / tau_ref + beta (N m/rad), the elbow model's map applied to the
     estimated human torque. All stiffnesses in N m/rad.
     """
+    if all(isinstance(v, (int, float)) for v in (tpi, K_d, human_stiffness)):
+        return min(max(sigma_min + (1.0 - tpi) * (K_d - tpi * human_stiffness), sigma_min), k_max)
     k = sigma_min + (1.0 - np.asarray(tpi, dtype=float)) * (np.asarray(K_d, dtype=float) - np.asarray(tpi) * human_stiffness)
     out = np.clip(k, sigma_min, k_max)
     return float(out) if out.ndim == 0 else out

@@ -24,11 +24,11 @@ def raw():
     return np.load(DATA).astype(float)
 
 
-@pytest.mark.parametrize("notch", [None, 50.0])
-def test_streaming_equals_batch_on_real_recording(raw, notch):
+@pytest.mark.parametrize("config", [{}, {"notch_hz": 50.0}, {"method": "rms"}], ids=["lowpass", "notch", "rms"])
+def test_streaming_equals_batch_on_real_recording(raw, config):
     x = np.stack([raw, -0.5 * raw[::-1] + 0.01])  # two channels, the second with an offset
-    batch = envelope(x, FS, notch_hz=notch)
-    f = EnvelopeFilter(FS, notch_hz=notch)
+    batch = envelope(x, FS, **config)
+    f = EnvelopeFilter(FS, **config)
     rng = np.random.default_rng(1234)
     out, i = [], 0
     while i < x.shape[1]:
@@ -106,6 +106,22 @@ def test_envelope_of_a_sinusoid_is_its_rectified_mean():
     env = envelope(0.3 * np.sin(2 * np.pi * 97.3 * t), FS)
     _, h = signal.sosfreqz(design(FS).bandpass, worN=[97.3], fs=FS)
     assert abs(env[3000:].mean() / (2 * 0.3 * np.abs(h[0]) / np.pi) - 1.0) < 2e-3
+
+
+def test_rms_envelope_of_a_sinusoid():
+    # RMS of A sin is A / sqrt(2) once the 100 ms window is full
+    t = np.arange(0, 2.0, 1 / FS)
+    env = envelope(0.3 * np.sin(2 * np.pi * 97.3 * t), FS, method="rms")
+    _, h = signal.sosfreqz(design(FS).bandpass, worN=[97.3], fs=FS)
+    assert np.allclose(env[500:], 0.3 * np.abs(h[0]) / np.sqrt(2), rtol=0.02)
+    with pytest.raises(ValueError):
+        design(FS, method="median")
+
+
+def test_rms_bursts_match_visible_contractions(raw):
+    onsets, _ = _bursts(envelope(raw, FS, method="rms", rms_window_s=0.25))
+    assert len(onsets) == 9
+    assert max(abs(a - b) for a, b in zip(onsets, VISIBLE_ONSETS)) < 0.6
 
 
 def test_normalise_and_mvc(raw):

@@ -83,7 +83,7 @@ def _fsolve_equilibrium(m, a, l_mt, guess):
         f_t = m.max_isometric_force * tendon_force_length(l_t / m.tendon_slack_length - 1)
         return [l_t + along - l_mt, (f_t - f_m) / m.max_isometric_force]
 
-    return fsolve(eqs, guess, xtol=1e-13)
+    return fsolve(eqs, guess, xtol=1e-12)
 
 
 @pytest.mark.parametrize("muscle", MUSCLES)

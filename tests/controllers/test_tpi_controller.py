@@ -114,3 +114,14 @@ def test_params_for_subject_and_shared_stiffness_map():
     assert q.elbow.alpha == 8.0 and q.elbow.sti_ref_torque == q.sti_ref_torque
     with pytest.raises(ValueError):
         TpiParams(forced_mode="bogus")
+
+
+def test_paper_gains_leave_the_stiffness_without_effect():
+    """Why the default k1, k2 differ from the paper's: with k1 = 0.68, k2 = 0.42 the position loop is only
+    J_j (1 + k1 k2) ~ 0.7 N m/rad stiff, so even robot-in-charge (K = 119.49) lets a 3 N m push move the
+    arm by a large angle; the defaults render most of K^TPI."""
+    paper = replace(P, k1=0.68, k2=0.42, forced_mode="robot_in_charge")
+    log = simulate(paper, 3.0, hold(0.8), tau_h=lambda t, x: 3.0 if t >= 0.5 else 0.0)
+    rendered_paper = 3.0 / (log.theta_j[-1] - log.theta_ref[-1])
+    _, d_default = _push("robot_in_charge", 3.0)
+    assert rendered_paper < 0.25 * P.k_max < 3.0 / d_default
