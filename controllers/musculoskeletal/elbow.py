@@ -27,9 +27,12 @@ anthropometric table, as the TPI paper uses).
 
 Stiffness (TPI eq. 14-16): tau_elbow = |tau_BB| - |tau_TB|, STI = |tau_BB| + |tau_TB| (N m) and
 K_d = alpha * STI / sti_ref_torque + beta. Reading of eq. 16: the paper's alpha = 10, beta = 1 N m/rad with
-STI in N m would give K_d of 30-100 N m/rad for curls (STI is several N m), not the 4.7-10.2 N m/rad of its
-Table I. Normalising STI by a reference torque of 10 N m (alpha = 10 N m/rad per unit normalised STI, i.e.
-1 N m/rad per N m of STI) reproduces Table I for a default subject doing curls (see the tests).
+STI in N m would give K_d of 40-110 N m/rad for curls (STI is 4-10 N m), not the 4.7-10.2 N m/rad of its
+Table I. With STI normalised by a reference torque (alpha = 10 N m/rad per unit STI / sti_ref_torque),
+sti_ref_torque = 12.5 N m (i.e. 0.8 N m/rad per N m of STI) puts the default subject's curls with
+0 / 1.5 / 2.5 kg at mean K_d = 4.9 / 7.6 / 9.4 N m/rad, inside the Table I subject ranges (see
+tests/controllers/test_elbow.py). 10 N m would give 5.8 / 9.2 / 11.4: Table I rises less steeply with load
+than the dumbbell torque does, so the reference torque is a fit, to be re-identified per patient.
 """
 
 from __future__ import annotations
