@@ -13,11 +13,19 @@ from backend.audit.routes import router as audit_router
 from backend.auth.routes import router as auth_router
 from backend.patients.routes import router as patients_router
 from backend.users.routes import router as users_router
+from backend.catalog.routes import router as controllers_router
+from backend.devices.routes import router as devices_router
+from backend.sessions.routes import router as sessions_router
+from backend.viewer.routes import router as viewer_router
 
 api_router = APIRouter(prefix="/api/v1")
 api_router.include_router(auth_router)
 api_router.include_router(users_router)
 api_router.include_router(patients_router)
 api_router.include_router(audit_router)
+api_router.include_router(devices_router)
+api_router.include_router(controllers_router)
+api_router.include_router(sessions_router)
 
 root_router = APIRouter()
+root_router.include_router(viewer_router)

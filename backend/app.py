@@ -24,6 +24,7 @@ from sqlalchemy import text
 from sqlalchemy.exc import IntegrityError, OperationalError, SQLAlchemyError
 
 from backend.api import api_router, root_router
+from backend.bus.lifespan import bus_lifespan
 from backend.db import create_db_engine, create_session_factory
 from backend.db.migrate import upgrade_head
 from backend.deps import DbSession
@@ -70,7 +71,7 @@ async def database_lifespan(app: FastAPI) -> AsyncIterator[None]:
 
 def default_lifespan_hooks() -> list[LifespanHook]:
     """The hooks every backend runs, in start-up order. Add the bus bridge (and the like) here, after the database."""
-    return [database_lifespan]
+    return [database_lifespan, bus_lifespan]
 
 
 # --- errors ---------------------------------------------------------------------------------------------

@@ -34,12 +34,16 @@ class Child:
     next_start: float = 0.0
     started_at: float = field(default=0.0)
 
+    pid_path: Path | None = None
+
     def start(self, env: dict[str, str]) -> None:
         log = open(self.log_path, "ab")
         self.process = subprocess.Popen(self.argv, stdout=log, stderr=subprocess.STDOUT, env=env,
                                         start_new_session=True)  # Ctrl-C reaches us; we stop the children
         log.close()
         self.started_at = time.monotonic()
+        if self.pid_path is not None:  # for operators (and fault tests) that need to signal one process
+            self.pid_path.write_text(f"{self.process.pid}\n")
 
     def stop(self) -> None:
         if self.process is not None and self.process.poll() is None:
@@ -57,6 +61,10 @@ def children_for(settings: Settings) -> list[Child]:
                                                    "pvsed", "--patient", "moderate"], logs / f"sim-{device_id}.log"))
         children.append(Child(f"runtime-{device_id}", [py, "-m", "controllers.runtime", "--device", device_id],
                               logs / f"runtime-{device_id}.log"))
+    run_dir = settings.data_dir / "run"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    for child in children:
+        child.pid_path = run_dir / f"{child.name}.pid"
     return children
 
 

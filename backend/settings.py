@@ -13,7 +13,7 @@ from typing import Literal
 from pydantic import model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-DEFAULT_SECRET = "change-me-development-only"
+DEFAULT_SECRET = "change-me-development-only-not-a-secret"  # ≥ 32 bytes for HS256
 
 
 class Settings(BaseSettings):

@@ -13,7 +13,14 @@ from typing import Any, Mapping
 
 
 class ParameterError(ValueError):
-    """A parameter value is unknown, of the wrong type or out of range; the message names it and the bound."""
+    """A parameter value is unknown, of the wrong type or out of range; the message names it and the bound.
+
+    ``parameter`` is the offending parameter's name when there is one (an API puts it in the error's location).
+    """
+
+    def __init__(self, message: str, parameter: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
 
 
 def fmt(value: Any) -> str:
@@ -43,33 +50,33 @@ def check_value(name: str, value: Any, spec: Mapping[str, Any]) -> Any:
     if value is None:
         if "null" in types:
             return None
-        raise ParameterError(f"{name} must not be null")
+        raise ParameterError(f"{name} must not be null", parameter=name)
     if "enum" in spec:
         if value not in spec["enum"]:
             allowed = ", ".join(fmt(v) for v in spec["enum"])
-            raise ParameterError(f"{name} = {fmt(value)} is not one of {allowed}")
+            raise ParameterError(f"{name} = {fmt(value)} is not one of {allowed}", parameter=name)
         return value
     if "boolean" in types:
         if not isinstance(value, bool):
-            raise ParameterError(f"{name} must be true or false, got {fmt(value)}")
+            raise ParameterError(f"{name} must be true or false, got {fmt(value)}", parameter=name)
         return value
     if "string" in types:
         if not isinstance(value, str):
-            raise ParameterError(f"{name} must be a string, got {fmt(value)}")
+            raise ParameterError(f"{name} must be a string, got {fmt(value)}", parameter=name)
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name} must be a number, got {fmt(value)}")
+        raise ParameterError(f"{name} must be a number, got {fmt(value)}", parameter=name)
     if "integer" in types and not float(value).is_integer():
-        raise ParameterError(f"{name} = {fmt(value)} must be an integer")
+        raise ParameterError(f"{name} = {fmt(value)} must be an integer", parameter=name)
     if not math.isfinite(value):
-        raise ParameterError(f"{name} = {fmt(value)} is not a finite number")
+        raise ParameterError(f"{name} = {fmt(value)} is not a finite number", parameter=name)
     unit = _unit(spec)
     if "minimum" in spec and value < spec["minimum"]:
-        raise ParameterError(f"{name} = {fmt(value)} is below its minimum {fmt(spec['minimum'])}{unit}")
+        raise ParameterError(f"{name} = {fmt(value)} is below its minimum {fmt(spec['minimum'])}{unit}", parameter=name)
     if "exclusiveMinimum" in spec and value <= spec["exclusiveMinimum"]:
-        raise ParameterError(f"{name} = {fmt(value)} must be above {fmt(spec['exclusiveMinimum'])}{unit}")
+        raise ParameterError(f"{name} = {fmt(value)} must be above {fmt(spec['exclusiveMinimum'])}{unit}", parameter=name)
     if "maximum" in spec and value > spec["maximum"]:
-        raise ParameterError(f"{name} = {fmt(value)} is above its maximum {fmt(spec['maximum'])}{unit}")
+        raise ParameterError(f"{name} = {fmt(value)} is above its maximum {fmt(spec['maximum'])}{unit}", parameter=name)
     return int(value) if "integer" in types else float(value)
 
 
@@ -81,7 +88,7 @@ def validate(schema: Mapping[str, Any], values: Mapping[str, Any], *, what: str 
     props = schema["properties"]
     unknown = sorted(set(values) - set(props))
     if unknown:
-        raise ParameterError(f"unknown parameter {unknown[0]!r} for {what}")
+        raise ParameterError(f"unknown parameter {unknown[0]!r} for {what}", parameter=unknown[0])
     return {k: check_value(k, v, props[k]) for k, v in values.items()}
 
 

@@ -73,6 +73,7 @@ class BusBridge:
         self.drops = DropCounter("backend bus")
         self.devices: dict[str, DeviceEntry] = {}
         self._lock = threading.Lock()
+        self._runtime_lost_sinks: list[Callable[[str], None]] = []
         self._telemetry_sinks = [on_telemetry] if on_telemetry else []
         self._event_sinks = [on_event] if on_event else []
         self.z = open_session(mode=mode, listen=listen, connect=connect)
@@ -89,6 +90,10 @@ class BusBridge:
 
     def add_event_sink(self, sink: Callable[[SessionEvent], None]) -> None:
         self._event_sinks.append(sink)
+
+    def add_runtime_lost_sink(self, sink: Callable[[str], None]) -> None:
+        """``sink(device_id)`` when a device's control runtime leaves the bus."""
+        self._runtime_lost_sinks.append(sink)
 
     def close(self) -> None:
         for handle in self._handles:
@@ -120,7 +125,12 @@ class BusBridge:
             _, device_id, _ = keys.parse(str(sample.key_expr))
         except ValueError:
             return
-        self._entry(device_id).runtime_online = sample.kind == zenoh.SampleKind.PUT
+        entry = self._entry(device_id)
+        was_online, entry.runtime_online = entry.runtime_online, sample.kind == zenoh.SampleKind.PUT
+        log.info("runtime of %s %s", device_id, "online" if entry.runtime_online else "offline")
+        if was_online and not entry.runtime_online:
+            for sink in self._runtime_lost_sinks:
+                sink(device_id)
 
     def _on_state(self, sample: zenoh.Sample) -> None:
         try:

@@ -30,13 +30,14 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     # backend connects to the router like the other processes.
     connect = "" if settings.zenoh_connect == settings.zenoh_listen else settings.zenoh_connect
     bridge = await asyncio.to_thread(BusBridge, settings.zenoh_listen, connect, settings.zenoh_mode)
-    recorder = Recorder(app.state.sessionmaker, fetch_spool=bridge.fetch_spool)
+    recorder = Recorder(app.state.sessionmaker, fetch_spool=bridge.fetch_spool, on_session_ended=hub.publish_status)
     recorder.start()
     viewer = ViewerService(settings.viewer_port) if settings.viewer_enabled else None
     bridge.add_telemetry_sink(recorder.submit_batch)
     bridge.add_telemetry_sink(hub.publish_batch)
     bridge.add_event_sink(recorder.submit_event)
     bridge.add_event_sink(hub.publish_event)
+    bridge.add_runtime_lost_sink(recorder.submit_runtime_lost)
     if viewer is not None:
         bridge.add_telemetry_sink(viewer.on_batch)
     app.state.bus, app.state.recorder, app.state.live, app.state.viewer = bridge, recorder, hub, viewer

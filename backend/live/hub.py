@@ -54,8 +54,10 @@ class LiveHub:
 
     def publish_event(self, event: SessionEvent) -> None:
         self.publish(event.session_id, event_message(event))
-        if event.kind in ("stopped", "faulted"):
-            self.publish(event.session_id, {"type": "status", "status": event.kind})
+
+    def publish_status(self, session_id: str, status: str) -> None:
+        """Sent once the recorder has the session's end in the database (a reload then shows it too)."""
+        self.publish(session_id, {"type": "status", "status": status})
 
     def publish(self, session_id: str, message: dict[str, Any]) -> None:
         """Thread-safe: callable from any thread."""

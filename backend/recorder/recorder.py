@@ -16,7 +16,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from sqlalchemy import select
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.db.base import utcnow
@@ -41,9 +40,11 @@ class _Pending:
 
 class Recorder:
     def __init__(self, sessions: sessionmaker[Session],
-                 fetch_spool: Callable[[str, int], SpoolReply | None] | None = None):
+                 fetch_spool: Callable[[str, int], SpoolReply | None] | None = None,
+                 on_session_ended: Callable[[str, str], None] | None = None):
         self.sessions = sessions
         self.fetch_spool = fetch_spool
+        self.on_session_ended = on_session_ended  # (bus session id, "stopped" | "faulted")
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.pending: dict[int, _Pending] = {}
         self.dropped_unknown_session = 0
@@ -67,6 +68,11 @@ class Recorder:
         self._idle.clear()
         self.inbox.put(event)
 
+    def submit_runtime_lost(self, device_id: str) -> None:
+        """The device's runtime left the bus: its live sessions fault (their recorded data stays)."""
+        self._idle.clear()
+        self.inbox.put(("runtime_lost", device_id))
+
     def wait_idle(self, timeout: float = 5.0) -> bool:
         """Block until everything submitted so far is written (tests, shutdown)."""
         self.inbox.put(None)
@@ -85,6 +91,8 @@ class Recorder:
                     self._add(item)
                 elif isinstance(item, SessionEvent):
                     self._store_event(item)
+                elif isinstance(item, tuple):
+                    self._runtime_lost(item[1])
                 self._flush_due(force=item is None)
             except Exception:
                 log.exception("recorder error (will retry on the next batch)")
@@ -153,14 +161,10 @@ class Recorder:
         data, t = encode_chunk(run, columns)
         if t.size == 0:
             return
-        chunk = TelemetryChunk(session_id=pk, seq=run[0].seq, last_seq=run[-1].seq, t0=float(t[0]),
-                               t1=float(t[-1]), n_samples=int(t.size), columns=columns, data=data)
-        try:
-            with db.begin_nested():
-                db.add(chunk)
-        except IntegrityError:
-            log.info("chunk %s/%s already stored", pk, run[0].seq)
-            return
+        # The recorder is the only writer of chunks and checks the stored seqs first; the unique
+        # (session, seq) constraint backs that up.
+        db.add(TelemetryChunk(session_id=pk, seq=run[0].seq, last_seq=run[-1].seq, t0=float(t[0]),
+                              t1=float(t[-1]), n_samples=int(t.size), columns=columns, data=data))
         session = db.get(TherapySession, pk)
         session.sample_count = (session.sample_count or 0) + int(t.size)
         session.last_seq = max(session.last_seq, run[-1].seq)
@@ -190,6 +194,26 @@ class Recorder:
                 if end_state == "faulted":
                     session.fault_reason = event.message
             db.commit()
+        if end_state and self.on_session_ended:
+            self.on_session_ended(event.session_id, end_state)
+
+    def _runtime_lost(self, device_id: str) -> None:
+        with self.sessions() as db:
+            live = db.scalars(select(TherapySession).where(TherapySession.device_id == device_id,
+                                                           TherapySession.status.in_(("running", "paused")))).all()
+            for session in live:
+                pending = self.pending.get(session.id)
+                if pending and pending.batches:
+                    self._write(session.id, pending)
+                session.status, session.stopped_at = "faulted", utcnow()
+                session.fault_reason = (f"the control runtime of device {device_id} stopped; the device went "
+                                        f"into its protective stop")
+            db.commit()
+            ended = [str(s.id) for s in live]
+        for bus_id in ended:
+            log.warning("session %s faulted: runtime of %s lost", bus_id, device_id)
+            if self.on_session_ended:
+                self.on_session_ended(bus_id, "faulted")
 
     def _fill_gaps(self, pk: int, event: SessionEvent) -> None:
         last_seq = int(event.data.get("last_seq", -1))

@@ -6,12 +6,13 @@ import asyncio
 import contextlib
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, Request, WebSocket, status
+from fastapi import APIRouter, Depends, HTTPException, Query, Request, WebSocket, status
+from fastapi.exceptions import RequestValidationError
 from sqlalchemy import select
 from starlette.websockets import WebSocketDisconnect
 
 from backend.auth.service import AuthError, user_from_token
-from backend.db.models import SessionEvent, TherapySession
+from backend.db.models import SessionEvent, TherapySession, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, require_roles
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
@@ -26,19 +27,21 @@ from backend.sessions.service import SessionError
 from backend.viewer.routes import create_ticket, viewer_url
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
-_RUNNERS = require_roles("admin", "clinician", "therapist")
+# clinicians manage sessions, therapists run them (docs/architecture.md; the full matrix comes with roles)
+SessionRunner = Annotated[User, Depends(require_roles("clinician", "therapist"))]
 
 
 def _raise(exc: SessionError) -> None:
+    if exc.status_code == 422 and isinstance(exc.detail, list):  # same shape as FastAPI's own validation errors
+        raise RequestValidationError(exc.detail) from None
     raise HTTPException(exc.status_code, exc.detail) from None
 
 
 @router.post("", response_model=SessionPublic, status_code=status.HTTP_201_CREATED,
              responses={404: {"description": "Unknown patient or device"},
                         409: {"description": "Device offline or busy"}, 504: {"description": "Runtime silent"}})
-async def create_session(body: SessionCreate, request: Request, db: DbSession, user: CurrentUser,
+async def create_session(body: SessionCreate, request: Request, db: DbSession, user: SessionRunner,
                          settings: SettingsDep) -> SessionPublic:
-    _RUNNERS(user)
     try:
         session = await service.start(db, request.app.state.bus, user, body, settings.runtime_timeout_s)
     except SessionError as exc:
@@ -67,9 +70,8 @@ def get_session(session_id: int, db: DbSession, _user: CurrentUser) -> SessionPu
 
 
 @router.post("/{session_id}/stop", response_model=SessionPublic)
-async def stop_session(session_id: int, request: Request, db: DbSession, user: CurrentUser,
+async def stop_session(session_id: int, request: Request, db: DbSession, user: SessionRunner,
                        settings: SettingsDep) -> SessionPublic:
-    _RUNNERS(user)
     session = _get(db, session_id)
     try:
         session = await service.stop(db, request.app.state.bus, user, session, settings.runtime_timeout_s)

@@ -66,8 +66,7 @@ def validate_params(controller: str, params: dict[str, Any]) -> None:
     try:
         spec.make_params(params)
     except ParameterError as exc:
-        name = getattr(exc, "parameter", None)
-        loc = ["body", "params", name] if name else ["body", "params"]
+        loc = ["body", "params", exc.parameter] if exc.parameter else ["body", "params"]
         raise SessionError(422, [{"loc": loc, "type": "value_error", "msg": str(exc)}]) from None
 
 

@@ -86,7 +86,7 @@ def make_tpi_params(values: Mapping[str, Any] | None = None) -> TpiParams:
         if not merged[hi_key] > merged[lo_key]:
             unit = props[hi_key]["unit"]
             raise ParameterError(f"{hi_key} = {fmt(merged[hi_key])} must be above {lo_key} = {fmt(merged[lo_key])}"
-                                 + (f" ({unit})" if unit else ""))
+                                 + (f" ({unit})" if unit else ""), parameter=hi_key)
     fieldset = {k: v for k, v in given.items() if k not in _SUBJECT}
     if any(k in given for k in _SUBJECT):
         return TpiParams.for_subject(merged["body_mass_kg"], merged["forearm_hand_length_m"], **fieldset)

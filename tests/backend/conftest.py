@@ -211,6 +211,7 @@ def test_settings(db_url: str, data_dir: Path, **overrides: Any) -> Settings:
         "demo_clinic": False,
         "frontend_dist": data_dir / "no-frontend-dist",
         "cors_origins": [],
+        "bus_enabled": False,  # API tests run without Zenoh; tests/backend/sessions start the bus themselves
     }
     values.update(overrides)
     return Settings(**values)

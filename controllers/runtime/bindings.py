@@ -1,0 +1,146 @@
+"""Glue between a control law and a device kind: bus messages → the law's inputs → set-points and a
+telemetry row. One binding per (controller, device kind); the science stays in the law's package.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from controllers import tpi
+from controllers.emg import EnvelopeFilter, activation, normalise
+from controllers.registry import REGISTRY, ParameterError
+from devices.protocol import DeviceInfo, DeviceState, EmgBlock, ReferenceState
+from devices.protocol.columns import column_names
+
+GRAVITY = 9.81
+NEUTRAL_A = 0.0  # activation shape factor: the linear limit unless the patient's profile sets one
+
+
+@dataclass(frozen=True)
+class BindingOutputs:
+    setpoints: dict[str, list[float]]  # Command fields
+    row: dict[str, float]  # telemetry columns
+    mode: str
+
+
+class Conditioner:
+    """Raw sEMG blocks → latest activation per channel: envelope, MVC normalisation, shape factor A."""
+
+    def __init__(self, fs: float, mvc: list[float], shape_a: float = NEUTRAL_A):
+        self.filter = EnvelopeFilter(fs)
+        self.mvc = np.asarray(mvc, dtype=float)
+        self.shape_a = shape_a
+
+    def step(self, block: np.ndarray) -> np.ndarray:
+        envelope = self.filter.step(block)
+        return activation(normalise(envelope[:, -1], self.mvc), self.shape_a)
+
+
+class Binding(Protocol):
+    name: str
+    column_names: list[str]
+
+    def make_params(self, user_params: dict[str, Any], info: DeviceInfo, patient: dict[str, Any]) -> Any: ...
+    def initial_state(self, params: Any) -> Any: ...
+    def make_conditioner(self, info: DeviceInfo, patient: dict[str, Any]) -> Conditioner: ...
+    def step(self, params: Any, state: Any, device: DeviceState, reference: ReferenceState,
+             activation: np.ndarray, dt: float) -> tuple[BindingOutputs, Any]: ...
+    def hold_command(self, params: Any, device: DeviceState) -> dict[str, list[float]]: ...
+    def compliant_setpoints(self, info: DeviceInfo) -> dict[str, list[float]]: ...
+    def force_mode(self, params: Any, mode: str) -> Any: ...
+    def carry_forced_mode(self, old: Any, new: Any) -> Any: ...
+
+
+class TpiOnPvsed:
+    """The TPI variable-stiffness law (``controllers.tpi``) on the PVSED elbow exoskeleton."""
+
+    name = "tpi"
+
+    def __init__(self) -> None:
+        self.column_names = column_names("tpi")
+        self._activation: np.ndarray | None = None
+        self._K_d = math.nan
+
+    def make_params(self, user_params: dict[str, Any], info: DeviceInfo, patient: dict[str, Any]) -> tpi.TpiParams:
+        """The user's parameters, validated against the registry's schema and then the device's limits;
+        the patient's anthropometrics and the device's nominal model fill what the user did not set."""
+        REGISTRY[self.name].make_params(user_params)  # the user's values alone: the error names their parameter
+        values = dict(user_params)
+        for name, device_bound, is_max in (("k_max", info.stiffness_max, True), ("sigma_min", info.stiffness_min, False)):
+            if not device_bound:
+                continue
+            bound = device_bound[0]
+            value = values.get(name)
+            if value is not None and (value > bound + 1e-9 if is_max else value < bound - 1e-9):
+                side = "above the device's maximum" if is_max else "below the device's minimum"
+                raise ParameterError(f"{name} = {value:g} is {side} stiffness {bound:g} (N·m/rad)", parameter=name)
+            values.setdefault(name, bound)
+        for name in ("J_j", "B_j", "J_1", "B_1"):
+            if name in info.model:
+                values.setdefault(name, float(info.model[name]))
+        if patient.get("mass_kg"):
+            values.setdefault("body_mass_kg", float(patient["mass_kg"]))
+        if patient.get("forearm_length_m"):
+            values.setdefault("forearm_hand_length_m", float(patient["forearm_length_m"]))
+        params = REGISTRY[self.name].make_params(values)
+        if "gravity_torque" in info.model and "m_f" not in user_params:
+            # the device's own m·g·l (link and forearm) replaces the anthropometric estimate in G_j
+            params = dataclasses.replace(params, m_f=float(info.model["gravity_torque"]) / (GRAVITY * params.l_f))
+        return params
+
+    def initial_state(self, params: tpi.TpiParams) -> tpi.TpiState:
+        return tpi.initial_state(params)
+
+    def make_conditioner(self, info: DeviceInfo, patient: dict[str, Any]) -> Conditioner:
+        mvc = patient.get("mvc") or info.extra.get("emg_mvc_mV")
+        if not mvc or len(mvc) != len(info.emg_channels):
+            raise ParameterError(f"no MVC calibration for the channels {info.emg_channels}: "
+                                 f"run the MVC calibration step first")
+        return Conditioner(info.emg_rate_hz, list(mvc), float(patient.get("emg_shape_A", NEUTRAL_A)))
+
+    def step(self, params: tpi.TpiParams, state: tpi.TpiState, device: DeviceState, reference: ReferenceState,
+             activation: np.ndarray, dt: float) -> tuple[BindingOutputs, tpi.TpiState]:
+        if activation is not self._activation:  # the muscle model runs once per sEMG block, not per tick
+            self._activation = activation
+            self._K_d = tpi.reference_stiffness(params, tuple(activation[:2]), reference.q[0])
+        inputs = tpi.TpiInputs(theta_j=device.q[0], dtheta_j=device.qd[0], theta_1=device.motor_q[0],
+                               dtheta_1=device.motor_qd[0], stiffness=device.stiffness[0],
+                               theta_ref=reference.q[0], dtheta_ref=reference.qd[0], K_d=self._K_d)
+        out, state = tpi.step(params, state, inputs, dt)
+        row = {
+            "theta_ref": reference.q[0], "theta": device.q[0], "theta_compliant": out.theta_compliant,
+            "theta_motor": device.motor_q[0], "stiffness": device.stiffness[0],
+            "stiffness_setpoint": out.stiffness_setpoint, "K_d": out.K_d, "tpi": out.tpi, "tau_h": out.tau_h_hat,
+            "motor_torque": out.motor_torque, "interaction": device.interaction[0] if device.interaction else math.nan,
+            "emg_biceps": float(activation[0]), "emg_triceps": float(activation[1]),
+        }
+        setpoints = {"motor_torque": [out.motor_torque], "stiffness": [out.stiffness_setpoint]}
+        return BindingOutputs(setpoints, row, out.mode), state
+
+    def hold_command(self, params: tpi.TpiParams, device: DeviceState) -> dict[str, list[float]]:
+        return {"motor_torque": [0.0], "stiffness": [params.sigma_min]}
+
+    def compliant_setpoints(self, info: DeviceInfo) -> dict[str, list[float]]:
+        return {"motor_torque": [0.0] * info.dof, "stiffness": list(info.stiffness_min)}
+
+    def force_mode(self, params: tpi.TpiParams, mode: str) -> tpi.TpiParams:
+        return dataclasses.replace(params, forced_mode=None if mode == "auto" else mode)
+
+    def carry_forced_mode(self, old: tpi.TpiParams, new: tpi.TpiParams) -> tpi.TpiParams:
+        return dataclasses.replace(new, forced_mode=old.forced_mode)
+
+
+BINDINGS = {("tpi", "pvsed"): TpiOnPvsed}
+
+
+def binding_for(controller: str, info: DeviceInfo) -> Binding:
+    factory = BINDINGS.get((controller, info.kind))
+    if factory is None:
+        available = ", ".join(f"{c} on {k}" for c, k in BINDINGS)
+        raise ParameterError(f"controller {controller!r} does not run on a {info.kind} device (available: {available})")
+    return factory()

@@ -1,0 +1,134 @@
+"""A session end to end with real processes: launcher → backend + PVSED simulator + runtime over Zenoh.
+
+Runs once on SQLite and once on PostgreSQL. Starts a session through the REST API, watches the live
+WebSocket, stops it, reads the recording back; kills the runtime with SIGKILL mid-session and checks the
+device's protective stop, the session's recorded data and the restart.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from collections.abc import Iterator
+
+import pytest
+from websockets.sync.client import connect
+
+from tests.backend.conftest import BACKENDS
+from tests.stack import Stack, start_stack
+
+pytestmark = pytest.mark.bus
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def stack(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
+    url = request.getfixturevalue("postgres_server")() if request.param == "postgres" else ""
+    running = start_stack(tmp_path_factory.mktemp(f"stack-{request.param}"), database_url=url)
+    try:
+        running.wait_devices_ready()
+        yield running
+    finally:
+        code = running.stop()
+        assert code == 0, running.log()
+
+
+def _patient_id(client) -> int:
+    return client.get("/api/v1/patients").json()["items"][0]["id"]
+
+
+def _wait(predicate, timeout: float, what: str):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
+    with stack.client("therapist") as client:
+        response = client.post("/api/v1/sessions", json={"patient_id": _patient_id(client), "device_id": "pvsed-1",
+                                                         "controller": "tpi", "params": {"R_a_deg": 5.0}})
+        assert response.status_code == 201, response.text
+        session = response.json()
+        assert session["status"] == "running"
+        token = client.headers["Authorization"].split()[1]
+        ws_url = stack.url.replace("http", "ws") + f"/api/v1/sessions/{session['id']}/live?token={token}"
+        samples, kinds, seqs = 0, set(), []
+        with connect(ws_url, open_timeout=5) as ws:
+            first = json.loads(ws.recv(timeout=5))
+            assert first == {"type": "status", "status": "running"}
+            deadline = time.monotonic() + 3.0
+            while time.monotonic() < deadline:
+                message = json.loads(ws.recv(timeout=5))
+                kinds.add(message["type"])
+                if message["type"] == "telemetry":
+                    samples += len(message["t"])
+                    seqs.append(message["seq"])
+                    assert set(message["series"]) >= {"theta_ref", "theta", "stiffness", "K_d", "tpi", "mode"}
+        assert samples > 500, f"only {samples} live samples in 3 s"
+        assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), "live batches skipped a sequence number"
+
+        stopped = client.post(f"/api/v1/sessions/{session['id']}/stop")
+        assert stopped.status_code == 200, stopped.text
+        assert stopped.json()["status"] == "stopped"
+        recorded = _wait(lambda: client.get(f"/api/v1/sessions/{session['id']}").json()["sample_count"] > 0
+                         and client.get(f"/api/v1/sessions/{session['id']}").json(), 10, "the recording")
+        telemetry = client.get(f"/api/v1/sessions/{session['id']}/telemetry", params={"max_points": 1_000_000}).json()
+        assert len(telemetry["t"]) == recorded["sample_count"] > 1000
+        assert all(b > a for a, b in zip(telemetry["t"], telemetry["t"][1:])), "samples out of order or twice"
+        kinds = [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events").json()]
+        assert kinds[0] == "started" and kinds[-1] == "stopped"
+        listed = client.get("/api/v1/sessions", params={"patient_id": session["patient_id"]}).json()
+        assert session["id"] in [s["id"] for s in listed["items"]]
+        # the stiffness stays in the device's range and K_d is the healthy arm's, not a constant
+        k = [v for v in telemetry["series"]["stiffness"] if v is not None]
+        assert 16.9 <= min(k) and max(k) <= 119.5
+        assert len({round(v, 3) for v in telemetry["series"]["K_d"] if v is not None}) > 10
+
+
+def test_clear_errors_for_unknown_patient_device_and_bad_parameter(stack: Stack):
+    with stack.client("therapist") as client:
+        body = {"patient_id": _patient_id(client), "device_id": "pvsed-1", "controller": "tpi", "params": {}}
+        response = client.post("/api/v1/sessions", json={**body, "patient_id": 9999})
+        assert response.status_code == 404 and response.json()["detail"] == "Patient 9999 not found"
+        response = client.post("/api/v1/sessions", json={**body, "device_id": "nope-1"})
+        assert response.status_code == 404 and "Device nope-1 is not known" in response.json()["detail"]
+        response = client.post("/api/v1/sessions", json={**body, "params": {"R_a_deg": 500}})
+        assert response.status_code == 422 and "R_a_deg" in response.text
+        assert client.get("/api/v1/sessions").json()["total"] == 0 or all(
+            s["status"] != "starting" for s in client.get("/api/v1/sessions").json()["items"])
+        wrong = client.post("/api/v1/auth/login", data={"username": "therapist", "password": "wrong"})
+        assert wrong.status_code == 401 and wrong.json()["detail"] == "Incorrect username or password"
+
+
+def test_killing_the_runtime_leaves_the_device_in_protective_stop_and_the_data_intact(stack: Stack):
+    with stack.client("therapist") as client:
+        response = client.post("/api/v1/sessions", json={"patient_id": _patient_id(client), "device_id": "pvsed-1",
+                                                         "controller": "tpi", "params": {}})
+        assert response.status_code == 201, response.text
+        session_id = response.json()["id"]
+        _wait(lambda: client.get(f"/api/v1/sessions/{session_id}").json()["sample_count"] > 500, 10, "recording")
+        os.kill(stack.pid("runtime-pvsed-1"), signal.SIGKILL)
+        device = _wait(lambda: next((d for d in client.get("/api/v1/devices").json()
+                                     if d["device_id"] == "pvsed-1" and d["status"] == "protective_stop"), None),
+                       5, "the protective stop")
+        assert device["online"]
+        session = _wait(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "faulted"
+                        and s, 5, "the session to fault")
+        assert "protective stop" in session["fault_reason"]
+        telemetry = client.get(f"/api/v1/sessions/{session_id}/telemetry", params={"max_points": 1_000_000}).json()
+        assert len(telemetry["t"]) == session["sample_count"] > 500
+        # the launcher restarts the runtime; it comes up idle and the device needs an explicit reset
+        _wait(lambda: all(d["runtime_online"] for d in client.get("/api/v1/devices").json()), 15, "the restart")
+        refused = client.post("/api/v1/sessions", json={"patient_id": session["patient_id"], "device_id": "pvsed-1",
+                                                        "controller": "tpi", "params": {}})
+        assert refused.status_code == 409 and "reset it before starting" in refused.json()["detail"]
+        assert client.post("/api/v1/devices/pvsed-1/reset").status_code == 200
+        again = client.post("/api/v1/sessions", json={"patient_id": session["patient_id"], "device_id": "pvsed-1",
+                                                      "controller": "tpi", "params": {}})
+        assert again.status_code == 201, again.text
+        assert client.post(f"/api/v1/sessions/{again.json()['id']}/stop").status_code == 200
