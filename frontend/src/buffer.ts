@@ -6,6 +6,8 @@ export interface PushResult {
   appended: number;
   /** Samples dropped because their time was not after the last one kept (duplicates, replays). */
   dropped: number;
+  /** The window was cleared first because time jumped back (device clock restarted). */
+  reset?: boolean;
 }
 
 export class RollingBuffer {
@@ -18,7 +20,17 @@ export class RollingBuffer {
   private cols: Float64Array[];
   private readonly index: Map<string, number>;
 
-  constructor(names: readonly string[], windowSec = 20, initialCapacity = 4096) {
+  /**
+   * @param resetAfterBackwardsS a batch starting more than this many seconds
+   *   before the newest sample means the device clock restarted: the window is
+   *   cleared instead of ignoring the new data as stale.
+   */
+  constructor(
+    names: readonly string[],
+    windowSec = 20,
+    initialCapacity = 4096,
+    private readonly resetAfterBackwardsS = 2,
+  ) {
     if (!(windowSec > 0)) throw new Error("windowSec must be positive");
     this.names = names.slice();
     this.windowSec = windowSec;
@@ -58,7 +70,12 @@ export class RollingBuffer {
    */
   push(t: ArrayLike<number>, series: Record<string, ArrayLike<number | null> | undefined>): PushResult {
     const n = t.length;
-    if (!n) return { appended: 0, dropped: 0 };
+    if (!n) return { appended: 0, dropped: 0, reset: false };
+    let reset = false;
+    if (this.length && Number.isFinite(t[0]) && t[0] < this.lastT - this.resetAfterBackwardsS) {
+      this.clear();
+      reset = true;
+    }
     let last = this.lastT;
     // Which input rows survive (monotonic filter)?
     const keep: number[] = [];
@@ -87,7 +104,7 @@ export class RollingBuffer {
       this.end += k;
       this.trim();
     }
-    return { appended: k, dropped: n - k };
+    return { appended: k, dropped: n - k, reset };
   }
 
   /** Drop samples older than lastT - windowSec. */

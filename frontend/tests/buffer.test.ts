@@ -54,9 +54,18 @@ describe("RollingBuffer", () => {
     const b = new RollingBuffer(["x"], 20);
     b.push([1, 2, 3], { x: [10, 20, 30] });
     const r = b.push([2, 3, 4, 5], { x: [20, 30, 40, 50] });
-    expect(r).toEqual({ appended: 2, dropped: 2 });
+    expect(r).toEqual({ appended: 2, dropped: 2, reset: false });
     expect(Array.from(b.times())).toEqual([1, 2, 3, 4, 5]);
     expect(Array.from(b.column("x")!)).toEqual([10, 20, 30, 40, 50]);
+  });
+
+  it("starts over when the device clock jumps back (device restarted)", () => {
+    const b = new RollingBuffer(["x"], 20);
+    b.push([30, 31, 32], { x: [1, 2, 3] });
+    const r = b.push([0.5, 0.6], { x: [7, 8] });
+    expect(r).toEqual({ appended: 2, dropped: 0, reset: true });
+    expect(Array.from(b.times())).toEqual([0.5, 0.6]);
+    expect(Array.from(b.column("x")!)).toEqual([7, 8]);
   });
 
   it("fills missing series and short arrays with NaN, skips non-finite times", () => {
