@@ -33,7 +33,10 @@ class Settings(BaseSettings):
 
     zenoh_listen: str = "tcp/127.0.0.1:7447"  # the backend's session listens here (embedded default)
     zenoh_connect: str = "tcp/127.0.0.1:7447"  # runtimes and device nodes connect here
-    zenoh_mode: Literal["peer", "client"] = "peer"
+    # Runtimes and device nodes are Zenoh clients; the backend's listening session is the router between
+    # them in the embedded default (Zenoh peers do not forward for each other). Behind a separate router
+    # (docker-compose) the backend is a client too.
+    zenoh_mode: Literal["peer", "client"] = "client"
 
     bus_enabled: bool = True  # the backend's Zenoh session, recorder and live hub (off in pure API tests)
     viewer_enabled: bool = True

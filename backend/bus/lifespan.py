@@ -29,7 +29,8 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     # Embedded default: the backend listens and everyone connects to it. Behind a router (compose), the
     # backend connects to the router like the other processes.
     connect = "" if settings.zenoh_connect == settings.zenoh_listen else settings.zenoh_connect
-    bridge = await asyncio.to_thread(BusBridge, settings.zenoh_listen, connect, settings.zenoh_mode)
+    mode = "router" if settings.zenoh_listen else settings.zenoh_mode
+    bridge = await asyncio.to_thread(BusBridge, settings.zenoh_listen, connect, mode)
     recorder = Recorder(app.state.sessionmaker, fetch_spool=bridge.fetch_spool, on_session_ended=hub.publish_status)
     recorder.start()
     viewer = ViewerService(settings.viewer_port) if settings.viewer_enabled else None

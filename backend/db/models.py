@@ -112,7 +112,7 @@ class SessionEvent(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
     seq: Mapped[int]
-    t: Mapped[float] = mapped_column(Float)  # device clock, s
+    t: Mapped[float | None] = mapped_column(Float)  # device clock, s; None before the device's first state
     wall_time: Mapped[float] = mapped_column(Float)  # unix time, s
     kind: Mapped[str] = mapped_column(String(32))
     message: Mapped[str] = mapped_column(Text, default="")

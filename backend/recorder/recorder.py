@@ -9,6 +9,7 @@ When a session ends, missing sequence numbers are fetched from the runtime's spo
 from __future__ import annotations
 
 import logging
+import math
 import queue
 import threading
 import time
@@ -186,7 +187,8 @@ class Recorder:
                 return
             exists = db.scalar(select(EventRow.id).where(EventRow.session_id == pk, EventRow.seq == event.seq))
             if exists is None:
-                db.add(EventRow(session_id=pk, seq=event.seq, t=event.t, wall_time=event.wall_time,
+                db.add(EventRow(session_id=pk, seq=event.seq, t=event.t if math.isfinite(event.t) else None,
+                                wall_time=event.wall_time,
                                 kind=event.kind, message=event.message, data=dict(event.data)))
             if end_state and session.status not in ("stopped", "faulted"):
                 session.status = end_state

@@ -44,13 +44,23 @@ _NUMBERS: dict[str, tuple[str, float | None, float, str]] = {
     "m_f": ("kg", 0.1, 10.0, "Forearm-and-hand mass (0.022 × body mass)."),
     "l_f": ("m", 0.05, 0.6, "Elbow to forearm-and-hand centre of mass (0.682 × forearm-and-hand length)."),
     "torque_filter_hz": ("Hz", 1.0, 200.0, "Bandwidth of the sensorless human-torque estimate (2nd-order filter)."),
-    "reference_filter_bandwidth": ("rad/s", 5.0, 500.0, "Pole of the 4th-order filter giving the reference derivatives."),
+    "reference_filter_bandwidth": ("1/s", 5.0, 500.0, "Pole of the 4th-order filter giving the reference derivatives."),
     "stiffness_derivative_filter_hz": ("Hz", 0.5, 100.0, "Bandwidth of the filtered rate of the measured stiffness."),
 }
 _SUBJECT: dict[str, tuple[str, float, float, float, str]] = {
     "body_mass_kg": ("kg", 20.0, 250.0, 70.0, "Patient body mass: scales m_f, M_m and the elbow model."),
     "forearm_hand_length_m": ("m", 0.25, 0.7, 0.45, "Elbow to fingertip length: scales l_f, M_m and the elbow model."),
 }
+# Form groups ("x-group"): what a therapist sets per session, what a researcher tunes, and the plant and
+# subject model that the runtime fills from the device's info and the patient's record unless given.
+_THERAPY = ("R_a_deg", "R_p_deg", "forced_mode", "stiffness_rate_limit", "patient_threshold", "robot_threshold")
+_MODEL = ("J_j", "B_j", "J_1", "B_1", "m_f", "l_f", "body_mass_kg", "forearm_hand_length_m")
+
+
+def group_of(name: str) -> str:
+    return "therapy" if name in _THERAPY else "model" if name in _MODEL else "advanced"
+
+
 _ORDERED = (("R_a_deg", "R_p_deg"), ("patient_R_a_deg", "patient_R_p_deg"), ("robot_R_a_deg", "robot_R_p_deg"),
             ("sigma_min", "k_max"), ("robot_threshold", "patient_threshold"))
 
@@ -70,6 +80,8 @@ def params_schema() -> dict[str, Any]:
     for name, (unit, lo, hi, default, text) in _SUBJECT.items():
         props[name] = {"type": "number", "unit": unit, "minimum": lo, "maximum": hi, "default": default,
                        "description": text}
+    for name, spec in props.items():
+        spec["x-group"] = group_of(name)
     missing = {f.name for f in fields(TpiParams)} - set(props) - {"elbow"}
     assert not missing, f"schema lacks {missing}"
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "TPI variable stiffness control",
