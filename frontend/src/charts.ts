@@ -77,16 +77,25 @@ export const DERIVED_KEYS = [
   "emg_triceps",
 ] as const;
 
-/** Compute the derived columns from raw SI columns. Exported for tests. */
-export function deriveColumns(n: number, col: ColumnSource): Float64Array[] {
+/**
+ * Compute the derived columns from raw SI columns. `scratch` arrays (one per
+ * derived key, any length ≥ n) are reused to spare the garbage collector at
+ * 20 redraws per second. Exported for tests.
+ */
+export function deriveColumns(n: number, col: ColumnSource, scratch?: Float64Array[]): Float64Array[] {
   const get = (name: string) => col(name);
   const out: Float64Array[] = [];
+  let slot = 0;
+  const alloc = () => {
+    const s = scratch?.[slot++];
+    return s && s.length >= n ? s.subarray(0, n) : new Float64Array(n);
+  };
   const at = (src: Col, i: number): number => {
     const v = src && i < src.length ? src[i] : null;
     return typeof v === "number" ? v : NaN;
   };
   const scaled = (src: Col, k: number) => {
-    const a = new Float64Array(n);
+    const a = alloc();
     for (let i = 0; i < n; i++) a[i] = at(src, i) * k;
     return a;
   };
@@ -95,7 +104,7 @@ export function deriveColumns(n: number, col: ColumnSource): Float64Array[] {
   out.push(scaled(ref, RAD_TO_DEG), scaled(th, RAD_TO_DEG), scaled(get("theta_compliant"), RAD_TO_DEG));
   out.push(scaled(get("stiffness"), 1), scaled(get("stiffness_setpoint"), 1), scaled(get("K_d"), 1));
   out.push(scaled(get("tpi"), 1));
-  const err = new Float64Array(n);
+  const err = alloc();
   for (let i = 0; i < n; i++) {
     err[i] = Math.abs(at(ref, i) - at(th, i)) * RAD_TO_DEG;
   }
@@ -265,6 +274,7 @@ export class SessionCharts {
   private origin = 0;
   private segments: ModeSegment[] = [];
   private destroyed = false;
+  private scratch: Float64Array[] = [];
 
   constructor(private readonly opts: SessionChartsOptions) {
     this.defs = chartDefs(opts.thresholds);
@@ -387,10 +397,14 @@ export class SessionCharts {
     const n = t.length;
     // Times far from 0 (device epoch clocks) are shown relative to the first sample.
     if (n && this.origin === 0 && t[0] > 1e8) this.origin = t[0];
-    const rel = new Float64Array(n);
+    if (!this.scratch.length || this.scratch[0].length < n) {
+      const cap = Math.max(1024, 2 ** Math.ceil(Math.log2(n + 1)));
+      this.scratch = Array.from({ length: DERIVED_KEYS.length + 1 }, () => new Float64Array(cap));
+    }
+    const rel = this.scratch[DERIVED_KEYS.length].subarray(0, n);
     for (let i = 0; i < n; i++) rel[i] = t[i] - this.origin;
     this.xRange = xRange ?? null;
-    const derived = deriveColumns(n, col);
+    const derived = deriveColumns(n, col, this.scratch);
     const plotW = this.plots[0].bbox.width / (devicePixelRatio || 1) || this.width();
     const buckets = Math.max(100, Math.min(1500, Math.floor(plotW)));
     const dec = decimateMinMax(rel, derived, buckets);

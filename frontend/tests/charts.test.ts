@@ -23,6 +23,16 @@ describe("chart columns", () => {
     expect(d).toHaveLength(DERIVED_KEYS.length);
   });
 
+  it("reuses scratch arrays when they are large enough", () => {
+    const scratch = Array.from({ length: DERIVED_KEYS.length }, () => new Float64Array(8));
+    const d = deriveColumns(3, (n) => (n === "tpi" ? [0.1, 0.2, 0.3] : undefined), scratch);
+    const tpi = d[DERIVED_KEYS.indexOf("tpi")];
+    expect(tpi.buffer).toBe(scratch[DERIVED_KEYS.indexOf("tpi")].buffer);
+    expect(Array.from(tpi)).toEqual([0.1, 0.2, 0.3]);
+    const big = deriveColumns(20, () => undefined, scratch);
+    expect(big[0].length).toBe(20);
+  });
+
   it("reads R_a / R_p from the session parameters", () => {
     expect(thresholdsFromParams({ R_a_deg: 5, R_p_deg: 15 })).toEqual({ rA: 5, rP: 15, tpiLow: 0.1, tpiHigh: 0.9 });
     const rad = thresholdsFromParams({ R_a: Math.PI / 36 });

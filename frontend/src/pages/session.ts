@@ -250,8 +250,9 @@ async function renderLive(
     if (ended) return;
     const t = buffer.times();
     if (!t.length) return;
-    const last = buffer.lastT;
-    charts.update(t, (name) => buffer.column(name), [last - LIVE_WINDOW_S, last]);
+    // The window fills from the left at the start of a session, then scrolls.
+    const x0 = Math.max(buffer.firstT, buffer.lastT - LIVE_WINDOW_S);
+    charts.update(t, (name) => buffer.column(name), [x0, x0 + LIVE_WINDOW_S]);
     setModeDisplay(modeEl, modeInfo(buffer.latest("mode")));
     readouts.ref.textContent = `${fmt(buffer.latest("theta_ref") * RAD_TO_DEG)}°`;
     readouts.theta.textContent = `${fmt(buffer.latest("theta") * RAD_TO_DEG)}°`;
