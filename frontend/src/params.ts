@@ -25,7 +25,10 @@ export interface FieldSpec {
   maximum: number | null;
   exclusiveMinimum: number | null;
   exclusiveMaximum: number | null;
-  options: Array<string | number>;
+  /** Allowed values of an enum; null stands for "none" (shown as an empty choice). */
+  options: Array<string | number | null>;
+  /** Form group from the schema's "x-group" ("" when none). */
+  group: string;
 }
 
 const UNIT_DISPLAY: Record<string, { unit: string; scale: number }> = {
@@ -83,6 +86,7 @@ export function fieldsFromSchema(schema: ParamsSchema | null | undefined): Field
     if (kind === "number" || kind === "integer") def = scaled(p.default, scale);
     else if (kind === "boolean") def = typeof p.default === "boolean" ? p.default : false;
     else if (p.default !== undefined && p.default !== null) def = p.default as string | number;
+    else if (kind === "enum" && p.enum?.includes(null)) def = null;
     return {
       name,
       kind,
@@ -98,6 +102,7 @@ export function fieldsFromSchema(schema: ParamsSchema | null | undefined): Field
       exclusiveMinimum: scaled(p.exclusiveMinimum, scale),
       exclusiveMaximum: scaled(p.exclusiveMaximum, scale),
       options: p.enum ?? [],
+      group: typeof p["x-group"] === "string" ? p["x-group"] : "",
     };
   });
 }
@@ -126,14 +131,16 @@ export type ParamCheck = { ok: true; value: unknown; omit?: boolean } | { ok: fa
 export function checkParam(f: FieldSpec, raw: string | boolean): ParamCheck {
   if (f.kind === "boolean") return { ok: true, value: Boolean(raw) };
   const text = typeof raw === "string" ? raw.trim() : String(raw);
+  if (text === "" && f.kind === "enum" && f.options.includes(null)) return { ok: true, value: null };
   if (text === "") {
     if (f.required) return { ok: false, error: `${f.label} is required.` };
     return { ok: true, value: undefined, omit: true };
   }
   if (f.kind === "string") return { ok: true, value: text };
   if (f.kind === "enum") {
-    const opt = f.options.find((o) => String(o) === text);
-    if (opt === undefined) return { ok: false, error: `${f.label} must be one of: ${f.options.join(", ")}.` };
+    const opt = f.options.find((o) => o !== null && String(o) === text);
+    if (opt === undefined)
+      return { ok: false, error: `${f.label} must be one of: ${f.options.filter((o) => o !== null).join(", ")}.` };
     return { ok: true, value: opt };
   }
   const v = Number(text.replace(",", "."));
@@ -151,20 +158,83 @@ export function checkParam(f: FieldSpec, raw: string | boolean): ParamCheck {
   return { ok: true, value };
 }
 
+/** The text an input shows for a field's default ("" when there is none). */
+export function defaultText(f: FieldSpec): string | boolean {
+  if (f.kind === "boolean") return Boolean(f.default);
+  return f.default === null ? "" : String(f.default);
+}
+
+/** Is this input still the schema default? (Then it is not sent: the server applies its own default.) */
+export function isDefaultInput(f: FieldSpec, raw: string | boolean): boolean {
+  if (f.kind === "boolean") return Boolean(raw) === Boolean(f.default);
+  const text = typeof raw === "string" ? raw.trim() : String(raw);
+  if (f.kind === "number" || f.kind === "integer") {
+    if (f.default === null) return text === "";
+    const v = Number(text.replace(",", "."));
+    return text !== "" && Number.isFinite(v) && v === f.default;
+  }
+  return text === (f.default === null ? "" : String(f.default));
+}
+
 export interface ParamsResult {
   values: Record<string, unknown>;
   errors: Record<string, string>;
 }
 
-export function checkParams(fields: readonly FieldSpec[], raw: Record<string, string | boolean>): ParamsResult {
+/**
+ * Check a whole form. With `onlyChanged`, values left at the schema default
+ * are not returned (required fields always are): the server fills defaults,
+ * and "model" parameters left alone are filled from the patient and device.
+ */
+export function checkParams(
+  fields: readonly FieldSpec[],
+  raw: Record<string, string | boolean>,
+  opts: { onlyChanged?: boolean } = {},
+): ParamsResult {
   const values: Record<string, unknown> = {};
   const errors: Record<string, string> = {};
   for (const f of fields) {
-    const r = checkParam(f, raw[f.name] ?? "");
+    const input = raw[f.name] ?? (f.kind === "boolean" ? Boolean(f.default) : "");
+    const r = checkParam(f, input);
     if (!r.ok) errors[f.name] = r.error;
-    else if (!r.omit) values[f.name] = r.value;
+    else if (r.omit) continue;
+    else if (opts.onlyChanged && !f.required && isDefaultInput(f, input)) continue;
+    else values[f.name] = r.value;
   }
   return { values, errors };
+}
+
+export const GROUP_TITLES: Record<string, string> = {
+  "": "Parameters",
+  therapy: "Therapy",
+  advanced: "Advanced tuning",
+  model: "Patient and device model",
+};
+
+export const GROUP_HINTS: Record<string, string> = {
+  therapy: "What you set for each session.",
+  advanced: "Controller tuning; leave at the defaults unless you know why.",
+  model: "Filled from the patient's record and the device unless you set them here.",
+};
+
+/** Fields by group, main groups first ("" / therapy, then advanced, model, others). */
+export function groupFields(fields: readonly FieldSpec[]): Array<{ group: string; fields: FieldSpec[] }> {
+  const order = ["", "therapy", "advanced", "model"];
+  const by = new Map<string, FieldSpec[]>();
+  for (const f of fields) {
+    const list = by.get(f.group) ?? [];
+    list.push(f);
+    by.set(f.group, list);
+  }
+  const rank = (g: string) => (order.includes(g) ? order.indexOf(g) : order.length);
+  return [...by.entries()]
+    .sort((a, b) => rank(a[0]) - rank(b[0]) || a[0].localeCompare(b[0]))
+    .map(([group, fs]) => ({ group, fields: fs }));
+}
+
+/** Is a group shown open by default? (The main one, or when it is the only group.) */
+export function groupOpenByDefault(group: string, groupCount: number): boolean {
+  return group === "" || group === "therapy" || groupCount === 1;
 }
 
 /** Schema defaults (data units) under the given values: what the controller actually ran with. */

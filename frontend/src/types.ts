@@ -65,8 +65,10 @@ export interface ParamProperty {
   maximum?: number;
   exclusiveMinimum?: number;
   exclusiveMaximum?: number;
-  enum?: Array<string | number>;
+  enum?: Array<string | number | null>;
   unit?: string;
+  /** Form group: "therapy" (set per session), "advanced" (tuning), "model" (filled from patient/device). */
+  "x-group"?: string;
   multipleOf?: number;
 }
 

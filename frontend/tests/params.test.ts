@@ -1,5 +1,16 @@
 import { describe, expect, it } from "vitest";
-import { checkParam, checkParams, describeBounds, displayParam, fieldsFromSchema, humanize } from "../src/params";
+import {
+  checkParam,
+  checkParams,
+  defaultText,
+  describeBounds,
+  displayParam,
+  fieldsFromSchema,
+  groupFields,
+  groupOpenByDefault,
+  humanize,
+  isDefaultInput,
+} from "../src/params";
 import type { ParamsSchema } from "../src/types";
 
 const TPI_SCHEMA: ParamsSchema = {
@@ -114,5 +125,75 @@ describe("checkParam", () => {
     expect(displayParam(undefined, 0.1 + 0.2)).toBe("0.3");
     expect(displayParam(undefined, true)).toBe("true");
     expect(displayParam(undefined, null)).toBe("—");
+  });
+});
+
+describe("groups, nullable enums and sending only what changed", () => {
+  const schema: ParamsSchema = {
+    properties: {
+      k1: { type: "number", default: 30, minimum: 0.01, maximum: 1000, unit: "1/s", "x-group": "advanced" },
+      R_a_deg: { type: "number", default: 5, minimum: 0.1, maximum: 30, unit: "deg", "x-group": "therapy" },
+      body_mass_kg: { type: "number", default: 70, minimum: 20, maximum: 250, unit: "kg", "x-group": "model" },
+      forced_mode: {
+        type: ["string", "null"],
+        enum: [null, "patient_in_charge", "cooperation", "robot_in_charge"],
+        default: null,
+        "x-group": "therapy",
+      },
+      bilateral: { type: "boolean", default: true, "x-group": "therapy" },
+      theta_max: { type: "number", default: 2.0943951, minimum: 0, maximum: 2.35619449, unit: "rad" },
+    },
+  };
+  const fields = fieldsFromSchema(schema);
+  const by = (n: string) => fields.find((f) => f.name === n)!;
+
+  it("orders groups: main, therapy, advanced, model", () => {
+    expect(groupFields(fields).map((g) => [g.group, g.fields.map((f) => f.name)])).toEqual([
+      ["", ["theta_max"]],
+      ["therapy", ["R_a_deg", "forced_mode", "bilateral"]],
+      ["advanced", ["k1"]],
+      ["model", ["body_mass_kg"]],
+    ]);
+    expect(groupOpenByDefault("therapy", 3)).toBe(true);
+    expect(groupOpenByDefault("advanced", 3)).toBe(false);
+    expect(groupOpenByDefault("advanced", 1)).toBe(true);
+  });
+
+  it("treats null in an enum as the empty choice", () => {
+    const f = by("forced_mode");
+    expect(f.kind).toBe("enum");
+    expect(f.default).toBeNull();
+    expect(defaultText(f)).toBe("");
+    expect(checkParam(f, "")).toEqual({ ok: true, value: null });
+    expect(checkParam(f, "cooperation")).toEqual({ ok: true, value: "cooperation" });
+    expect(checkParam(f, "null")).toMatchObject({ ok: false, error: "Forced mode must be one of: patient_in_charge, cooperation, robot_in_charge." });
+  });
+
+  it("knows when an input is still the default", () => {
+    expect(isDefaultInput(by("k1"), "30")).toBe(true);
+    expect(isDefaultInput(by("k1"), " 30.0 ")).toBe(true);
+    expect(isDefaultInput(by("k1"), "31")).toBe(false);
+    expect(isDefaultInput(by("k1"), "")).toBe(false);
+    expect(isDefaultInput(by("theta_max"), "120")).toBe(true); // shown in degrees
+    expect(isDefaultInput(by("bilateral"), true)).toBe(true);
+    expect(isDefaultInput(by("forced_mode"), "")).toBe(true);
+    expect(isDefaultInput(by("forced_mode"), "robot_in_charge")).toBe(false);
+  });
+
+  it("sends only changed values (model parameters stay with the patient's record)", () => {
+    const raw = {
+      k1: "30",
+      R_a_deg: "8",
+      body_mass_kg: "70",
+      forced_mode: "robot_in_charge",
+      bilateral: true,
+      theta_max: "120",
+    };
+    expect(checkParams(fields, raw, { onlyChanged: true })).toEqual({
+      values: { R_a_deg: 8, forced_mode: "robot_in_charge" },
+      errors: {},
+    });
+    const all = checkParams(fields, raw);
+    expect(Object.keys(all.values).sort()).toEqual(["R_a_deg", "bilateral", "body_mass_kg", "forced_mode", "k1", "theta_max"]);
   });
 });

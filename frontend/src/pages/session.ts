@@ -518,8 +518,9 @@ async function renderReview(
             ? h(
                 "details",
                 { class: "defaults" },
-                h("summary", null, `Defaults of the ${defaultRows.length} other parameters`),
-                table("session-param-defaults", "Controller defaults", ["Parameter", "Default"], defaultRows),
+                h("summary", null, `${defaultRows.length} parameters not set for this session`),
+                h("p", { class: "hint" }, "They ran with the controller's defaults; model parameters were filled from the patient's record and the device."),
+                table("session-param-defaults", "Controller defaults", ["Parameter", "Schema default"], defaultRows),
               )
             : null,
           h("h3", null, "Time in each mode"),

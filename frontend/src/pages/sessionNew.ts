@@ -1,7 +1,20 @@
 import type { PageContext } from "../app";
 import { ApiError, describeError } from "../api";
 import { h, messageBox, setChildren } from "../dom";
-import { checkParam, describeBounds, fieldsFromSchema, withUnit, type FieldSpec } from "../params";
+import {
+  checkParam,
+  defaultText,
+  describeBounds,
+  fieldsFromSchema,
+  GROUP_HINTS,
+  GROUP_TITLES,
+  groupFields,
+  groupOpenByDefault,
+  humanize,
+  isDefaultInput,
+  withUnit,
+  type FieldSpec,
+} from "../params";
 import type { ControllerInfo, Device, Patient } from "../types";
 import { debounce, field, type Field } from "../ui";
 
@@ -168,23 +181,51 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       if (prev !== undefined) writeRaw(f.input, prev);
       return { spec, f };
     });
+    const byName = new Map(paramFields.map((p) => [p.spec.name, p.f]));
+    const groups = groupFields(specs);
     setChildren(
       paramsBox,
       h("legend", null, "Parameters"),
       paramFields.length
-        ? h("div", { class: "grid-2" }, paramFields.map(({ f }) => f.wrap))
+        ? groups.map(({ group, fields }) => {
+            const grid = h("div", { class: "grid-2" }, fields.map((s) => byName.get(s.name)!.wrap));
+            const title = GROUP_TITLES[group] ?? humanize(group);
+            const hint = GROUP_HINTS[group] ? h("p", { class: "hint" }, GROUP_HINTS[group]) : null;
+            if (groups.length === 1 && group === "") return grid;
+            const d = h(
+              "details",
+              { class: "param-group", testid: `param-group-${group || "main"}` },
+              h("summary", null, `${title} `, h("span", { class: "muted" }, `(${fields.length})`)),
+              hint,
+              grid,
+            );
+            d.open = groupOpenByDefault(group, groups.length);
+            return d;
+          })
         : h("p", { class: "muted" }, c ? "This controller has no parameters." : "Choose a controller to see its parameters."),
       paramFields.length
-        ? h("div", { class: "actions" }, h("button", { type: "button", class: "btn btn-small", onclick: resetDefaults }, "Reset to defaults"))
+        ? h(
+            "div",
+            { class: "actions" },
+            h("button", { type: "button", class: "btn btn-small", onclick: resetDefaults }, "Reset to defaults"),
+            h("span", { class: "hint" }, "Only values you change are sent; the others keep their defaults."),
+          )
         : null,
     );
   };
 
   const resetDefaults = () => {
     for (const { spec, f } of paramFields) {
-      writeRaw(f.input, spec.kind === "boolean" ? Boolean(spec.default) : spec.default === null ? "" : String(spec.default));
+      writeRaw(f.input, defaultText(spec));
       f.setError(null);
+      f.wrap.classList.remove("changed");
     }
+  };
+
+  /** Show a field even when its group is collapsed. */
+  const reveal = (el: Element) => {
+    const d = el.closest("details");
+    if (d) d.open = true;
   };
 
   const validateOne = (spec: FieldSpec, f: Field<ParamInput>) => {
@@ -206,8 +247,14 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       input = h("input", { type: "checkbox", name: spec.name, testid });
       input.checked = Boolean(spec.default);
     } else if (spec.kind === "enum") {
-      input = h("select", { name: spec.name, testid }, spec.options.map((o) => h("option", { value: String(o) }, String(o))));
-      if (spec.default !== null) input.value = String(spec.default);
+      input = h(
+        "select",
+        { name: spec.name, testid },
+        spec.options.map((o) =>
+          o === null ? h("option", { value: "" }, "— none —") : h("option", { value: String(o) }, String(o).replace(/_/g, " ")),
+        ),
+      );
+      input.value = spec.default === null ? "" : String(spec.default);
     } else if (spec.kind === "string") {
       input = h("input", { type: "text", name: spec.name, testid, value: spec.default === null ? "" : String(spec.default) });
     } else {
@@ -235,7 +282,10 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     // Check while typing (debounced), not on blur: a message appearing on blur
     // shifts the layout under the pointer and makes a click on Start miss.
     const later = debounce(() => validateOne(spec, f), 300);
+    const markChanged = () => f.wrap.classList.toggle("changed", !isDefaultInput(spec, readRaw(input)));
     input.addEventListener("input", later);
+    input.addEventListener("input", markChanged);
+    input.addEventListener("change", markChanged);
     if (spec.kind === "boolean" || spec.kind === "enum") input.addEventListener("change", () => validateOne(spec, f));
     ctx.onCleanup(later.cancel);
     return f;
@@ -293,8 +343,13 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     const params: Record<string, unknown> = {};
     for (const { spec, f } of paramFields) {
       const r = validateOne(spec, f);
-      if (!r.ok) bad(f.input, r.error);
-      else if (!("omit" in r && r.omit)) params[spec.name] = r.value;
+      if (!r.ok) {
+        reveal(f.wrap);
+        bad(f.input, r.error);
+      } else if ("omit" in r && r.omit) continue;
+      // left at its default: not sent (the server applies it; model values come from the patient/device)
+      else if (!spec.required && isDefaultInput(spec, readRaw(f.input))) continue;
+      else params[spec.name] = r.value;
     }
     if (problems.length) {
       startMsg.error(`Not started: ${problems.join("; ")}. Correct the highlighted fields, then press Start again.`);
@@ -331,6 +386,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
         const pf = name ? paramFields.find((p) => p.spec.name === name) : undefined;
         if (pf) {
           pf.f.setError(fe.message);
+          reveal(pf.f.wrap);
           placed++;
         } else if (fe.field === "patient_id") {
           patientField.setError(fe.message);
@@ -345,6 +401,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
           // e.g. loc ["body", "params"] from the runtime: a message that names a parameter goes next to it
           for (const p of mentions(fe.message)) {
             p.f.setError(fe.message);
+            reveal(p.f.wrap);
             placed++;
           }
         }
