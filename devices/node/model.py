@@ -54,7 +54,6 @@ class ModelDescription:
     model: dict[str, float] = field(default_factory=dict)
     description: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
-    has_reference: bool = False
 
 
 @dataclass(frozen=True)

@@ -253,11 +253,13 @@ class DeviceNode:
                         break
             t = self.t
             seq = self._seq
+            with self._lock:  # one consistent snapshot of the lifecycle fields
+                status, reason, last_seq, missed = self._status, self._reason, self._last_seq, self._missed
             state = DeviceState(
-                device_id=self.device_id, seq=seq, t=t, status=self._status, q=measurement.q, qd=measurement.qd,
+                device_id=self.device_id, seq=seq, t=t, status=status, q=measurement.q, qd=measurement.qd,
                 motor_q=measurement.motor_q, motor_qd=measurement.motor_qd, stiffness=measurement.stiffness,
                 stiffness_actuator=measurement.stiffness_actuator, interaction=measurement.interaction,
-                last_command_seq=self._last_seq, missed_periods=self._missed, reason=self._reason)
+                last_command_seq=last_seq, missed_periods=missed, reason=reason)
             self._send(self.key_state, state)
             reference = self.model.reference()
             if reference is not None:

@@ -40,6 +40,31 @@ def build_model(kind: str, patient: str = "moderate", load_kg: float = 0.0, seed
     raise ValueError(f"unknown device kind {kind!r}; choose one of {', '.join(KINDS)}")
 
 
+def _open_until_stopped(opener, stop: threading.Event):
+    """Open the session in a helper thread so SIGTERM still works while a client waits for its router."""
+    result: dict = {}
+
+    def run():
+        try:
+            result["session"] = opener()
+        except Exception as exc:  # reported in the main thread
+            result["error"] = exc
+
+    thread = threading.Thread(target=run, name="zenoh-open", daemon=True)
+    thread.start()
+    while thread.is_alive():
+        thread.join(0.1)
+        if stop.is_set() and thread.is_alive():
+            return None
+    if "error" in result:
+        raise result["error"]
+    session = result["session"]
+    if stop.is_set():
+        session.close()
+        return None
+    return session
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     from backend.settings import Settings
     from devices.sim.pvsed.profiles import PROFILES
@@ -88,13 +113,16 @@ def main(argv: list[str] | None = None) -> int:
     from devices.node.runner import serve
     from devices.protocol.bus import open_session
 
-    session = open_session(args.mode, args.listen, args.connect)
     patient = (f" patient={args.patient} impairment={node.info.extra.get('impairment')} load={args.load_kg:g} kg"
                if args.kind == "pvsed" else "")
     log.info("device %s started: kind=%s%s; rates control=%g Hz physics=%g Hz emg=%g Hz watchdog=%d periods; "
              "zenoh mode=%s connect=%s listen=%s", node.device_id, args.kind, patient, node.rate_hz,
              node.physics_rate_hz, node.info.emg_rate_hz, node.watchdog_periods, args.mode, args.connect or "-",
              args.listen or "-")
+    session = _open_until_stopped(lambda: open_session(args.mode, args.listen, args.connect), stop)
+    if session is None:  # asked to stop while still waiting for the bus (a client waits for its router)
+        log.info("device %s stopped before the bus was reachable (%s %s)", node.device_id, args.mode, args.connect)
+        return 0
     try:
         stats = serve(node, session, stop, duration_s=args.duration_s)
     finally:

@@ -7,7 +7,6 @@ import pytest
 
 from devices.node import DeviceNode, MockDevice, transition
 from devices.node.clock import RealTimeClock
-from devices.protocol import keys
 from devices.protocol.codec import decode, encode
 from devices.protocol.messages import DeviceControlReply, DeviceControlRequest, DeviceInfo, InfoRequest
 from devices.sim.pvsed import PvsedDevice
@@ -109,8 +108,8 @@ def test_info(bus):
     assert info.model["J_j"] == pytest.approx(0.53, abs=0.002) and info.model["B_1"] == 0.0021
     assert info.extra["patient_profile"] == "moderate" and info.extra["impairment"] == 0.5
     assert info.extra["load_kg"] == 0.0
-    assert set(info.extra["emg_mvc_mV"]) == {"biceps", "triceps"}
-    assert 0.7 < info.extra["emg_mvc_mV"]["biceps"] < 0.8
+    assert len(info.extra["emg_mvc_mV"]) == len(info.emg_channels)  # in channel order
+    assert all(0.7 < value < 0.8 for value in info.extra["emg_mvc_mV"])
 
 
 # --- commands and lifecycle -----------------------------------------------------------------------------
@@ -357,3 +356,34 @@ def test_clock_counts_late_ticks_catches_up_and_reanchors():
     assert clock.overruns == 1
     assert clock.wait() == pytest.approx(0.0)
     assert clock.stats().lateness_max_ms > 900
+
+
+# --- closed loop through the node -----------------------------------------------------------------------
+
+def _closed_loop(assist: bool, periods: int = 4000) -> float:
+    """A minimal runtime in lockstep: each state answered by a command applied one period later."""
+    from tests.devices.conftest import RecordingBus
+
+    bus = RecordingBus()
+    node = DeviceNode(PvsedDevice.from_profile("severe", seed=2), ID, publish=bus.publish)
+    control(node, "activate")
+    gravity, k = node.info.model["gravity_torque"], 119.49
+    errors = []
+    for n in range(periods):
+        if bus.states:
+            state, ref = bus.states[-1], bus.references[-1]
+            torque = 0.0
+            if assist:  # collocated PD of the frame to θ_ref + the deflection that carries the arm's weight
+                target = ref.q[0] + gravity * math.sin(ref.q[0]) / k
+                torque = gravity * math.sin(ref.q[0]) + 8.0 * (target - state.motor_q[0]) - 0.2 * state.motor_qd[0]
+            node.on_command(command_bytes(ID, n, motor_torque=[torque], stiffness=[k if assist else 16.95]))
+        node.tick()
+        if node.t > 3.0:
+            errors.append(node.model.outputs.true_ref - node.model.outputs.true_theta)
+    assert node.status == "active"
+    return math.degrees(float(np.sqrt(np.mean(np.square(errors)))))
+
+
+def test_assistance_through_the_node_helps_a_severe_patient():
+    alone, assisted = _closed_loop(False), _closed_loop(True)
+    assert alone > 20.0 and assisted < 0.5 * alone

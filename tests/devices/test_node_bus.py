@@ -6,6 +6,7 @@ it. Children are always killed in the fixture's finally.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import socket
@@ -108,6 +109,10 @@ def test_watchdog_with_real_processes(start_device):
                 sent["seq"], sent["wall"] = seq, time.perf_counter()
 
     subscriber = device.session.declare_subscriber(keys.device_state(device.id), on_state)
+    # this process plays the runtime: a GC pause of > 40 ms here (big heaps left by earlier tests) would
+    # starve the device of commands and trip its watchdog early — correctly, but not what is tested here
+    gc.collect()
+    gc.disable()
     try:
         reply = device.control("activate", "watchdog test")
         assert reply.ok and reply.status == "active", reply
@@ -123,6 +128,7 @@ def test_watchdog_with_real_processes(start_device):
                 stop = next(((w, s) for w, s in states if s.status == "protective_stop"), None)
         assert stop is not None, "the device never reported its protective stop"
     finally:
+        gc.enable()
         subscriber.undeclare()
         publisher.undeclare()
 
@@ -130,7 +136,8 @@ def test_watchdog_with_real_processes(start_device):
     with lock:
         seen = [s for _, s in states]
     assert last_seq > 200
-    arrival = next(s for s in seen if s.last_command_seq == last_seq and s.missed_periods == 0)
+    arrival = next((s for s in seen if s.last_command_seq == last_seq and s.missed_periods == 0), None)
+    assert arrival is not None, (last_seq, [(s.seq, s.status, s.last_command_seq, s.missed_periods) for s in seen[-40:]])
     active = [s for s in seen if s.status == "active"]
     assert all(s.seq < stop_state.seq for s in active)  # no early trip while commands flowed
     latency = stop_state.t - arrival.t  # device clock
@@ -209,3 +216,22 @@ def test_mock_device_over_the_bus_garbage_lifecycle_and_clean_shutdown(start_dev
     assert "status estop -> inactive" in log
     final = next(line for line in lines if "stopped:" in line)
     assert f"dropped={n_garbage}" in final
+
+
+def test_sigint_while_a_client_still_waits_for_its_router_exits_0(tmp_path):
+    port = free_port()  # nobody listens there
+    log = tmp_path / "waiting.log"
+    proc = subprocess.Popen([sys.executable, "-m", "devices.sim", "--device", "waiting-1", "--kind", "mock",
+                             "--mode", "client", "--connect", f"tcp/127.0.0.1:{port}"], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=log.open("w"))
+    try:
+        deadline = time.monotonic() + 20
+        while "started" not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(10) == 0
+        assert "stopped before the bus was reachable" in log.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)

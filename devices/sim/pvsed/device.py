@@ -57,7 +57,7 @@ class PvsedDevice(DeviceModel):
                 "patient_profile": p.profile,
                 "impairment": patient.affected.impairment,
                 "load_kg": patient.healthy.load_kg,
-                "emg_mvc_mV": {name: mvc for name in p.emg.channels},
+                "emg_mvc_mV": [mvc] * len(p.emg.channels),  # per channel, in emg_channels order
                 "imu_rate_hz": p.imu.rate_hz,
                 "body_mass_kg": patient.subject.body_mass_kg,
                 "forearm_hand_length_m": patient.subject.forearm_hand_length_m,
@@ -66,8 +66,7 @@ class PvsedDevice(DeviceModel):
                          "rest_s": patient.task.rest_s},
                 "pivot_speed_max_rad_s": p.plant.pivot_speed_max,
                 "seed": self.seed,
-            },
-            has_reference=True)
+            })
 
     def step(self, actuation: Actuation, dt: float) -> None:
         if actuation.compliant:

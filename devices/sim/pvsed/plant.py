@@ -240,15 +240,21 @@ def step(params: PvsedParams, state: PvsedState, inputs: PvsedInputs, dt: float)
         omega_1=x3 + s * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
         theta_2=theta_2,
     )
-    deflection = new.theta_1 - new.theta_j
     outputs = PvsedOutputs(
         stiffness=k,
-        spring_torque=k * deflection + _deflection_torque(p, deflection, new.omega_1 - new.omega_j),
+        spring_torque=spring_torque(p, new),
         motor_torque=tau_1,
         stop_torque=_stop_torque(p, new.theta_j, new.omega_j),
         theta_2_target=target,
     )
     return outputs, new
+
+
+def spring_torque(params: PvsedParams, state: PvsedState) -> float:
+    """τ_j (N·m): what the VSA transmits to the link, K(θ_2)(θ_1 − θ_j) plus the deflection end stops."""
+    deflection = state.theta_1 - state.theta_j
+    return (stiffness_from_pivot(state.theta_2) * deflection
+            + _deflection_torque(params, deflection, state.omega_1 - state.omega_j))
 
 
 def energy(params: PvsedParams, state: PvsedState) -> float:

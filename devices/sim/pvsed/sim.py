@@ -61,8 +61,8 @@ class SimOutputs:
     """Sensor readings (what the device publishes) and the true values behind them (diagnostics).
 
     q, qd: affected-arm IMU on the output link (rad, rad/s); motor_q: θ_1 encoder (rad); motor_qd (rad/s,
-    drive's velocity estimate, no noise model); stiffness K (N·m/rad); theta_2 (rad); interaction: spring
-    torque K(θ_1 − θ_j) (N·m); ref_q, ref_qd: healthy-arm IMU. true_*: noise-free values; human_torque τ_h.
+    drive's velocity estimate, no noise model); stiffness K (N·m/rad); theta_2 (rad); interaction: torque
+    the VSA transmits, K(θ_1 − θ_j) plus its deflection end stops (N·m); ref_q, ref_qd: healthy-arm IMU. true_*: noise-free values; human_torque τ_h.
     """
 
     t: float
@@ -100,7 +100,7 @@ def observe(params: SimParams, state: SimState) -> SimOutputs:
     ref = pt.curl_reference_scalar(params.patient.task, state.t)
     return SimOutputs(
         t=state.t, q=state.imu_arm.angle, qd=state.imu_arm.rate, motor_q=quantise(p.theta_1),
-        motor_qd=p.omega_1, stiffness=k, theta_2=p.theta_2, interaction=k * (p.theta_1 - p.theta_j),
+        motor_qd=p.omega_1, stiffness=k, theta_2=p.theta_2, interaction=pl.spring_torque(params.plant, p),
         ref_q=state.imu_ref.angle, ref_qd=state.imu_ref.rate, true_theta=p.theta_j, true_omega=p.omega_j,
         true_ref=ref[0], human_torque=state.human_torque, motor_torque=state.motor_torque)
 
