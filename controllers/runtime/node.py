@@ -162,7 +162,7 @@ class RuntimeNode:
                 if result.batch is not None:
                     self._publish_batch(result.batch)
                 if result.fault:
-                    self._fault(result.fault, kind="watchdog" if "protective_stop" in result.fault else "safety_stop")
+                    self._fault(result.fault, kind="watchdog" if "watchdog" in result.fault else "safety_stop")
         elif self.loop is not None:
             if isinstance(message, EmgBlock):
                 self.loop.on_emg(message)
