@@ -244,9 +244,11 @@ function hLinePlugin(lines: HLine[]): uPlot.Plugin {
 
 function formatTimeTick(v: number, span: number): string {
   if (span > 120) {
-    const m = Math.floor(v / 60);
-    const s = Math.round(v - m * 60);
-    return `${m}:${String(s).padStart(2, "0")}`;
+    const sign = v < 0 ? "−" : "";
+    const a = Math.abs(v);
+    const m = Math.floor(a / 60);
+    const s = Math.round(a - m * 60);
+    return `${sign}${m}:${String(s).padStart(2, "0")}`;
   }
   return `${+v.toFixed(span < 5 ? 2 : 1)} s`;
 }
@@ -271,7 +273,8 @@ export class SessionCharts {
   private readonly containers: HTMLElement[] = [];
   private ro: ResizeObserver | null = null;
   private xRange: [number, number] | null = null;
-  private origin = 0;
+  /** Device time of the session's first sample: the charts show time into the session. */
+  private origin = NaN;
   private segments: ModeSegment[] = [];
   private destroyed = false;
   private scratch: Float64Array[] = [];
@@ -311,7 +314,7 @@ export class SessionCharts {
         x: {
           time: false,
           range: (_u, min, max) => {
-            if (this.xRange) return [this.xRange[0] - this.origin, this.xRange[1] - this.origin];
+            if (this.xRange) return [this.xRange[0] - this.originOr0, this.xRange[1] - this.originOr0];
             if (!Number.isFinite(min) || !Number.isFinite(max) || min === max) return [min || 0, (max || 0) + 1];
             return [min, max];
           },
@@ -395,14 +398,14 @@ export class SessionCharts {
   update(t: ArrayLike<number>, col: ColumnSource, xRange?: [number, number]): void {
     if (this.destroyed || !this.plots.length) return;
     const n = t.length;
-    // Times far from 0 (device epoch clocks) are shown relative to the first sample.
-    if (n && this.origin === 0 && t[0] > 1e8) this.origin = t[0];
+    // Without a known session start, the first sample shown is time zero.
+    if (n && Number.isNaN(this.origin)) this.origin = t[0];
     if (!this.scratch.length || this.scratch[0].length < n) {
       const cap = Math.max(1024, 2 ** Math.ceil(Math.log2(n + 1)));
       this.scratch = Array.from({ length: DERIVED_KEYS.length + 1 }, () => new Float64Array(cap));
     }
     const rel = this.scratch[DERIVED_KEYS.length].subarray(0, n);
-    for (let i = 0; i < n; i++) rel[i] = t[i] - this.origin;
+    for (let i = 0; i < n; i++) rel[i] = t[i] - this.originOr0;
     this.xRange = xRange ?? null;
     const derived = deriveColumns(n, col, this.scratch);
     const plotW = this.plots[0].bbox.width / (devicePixelRatio || 1) || this.width();
@@ -457,6 +460,15 @@ export class SessionCharts {
             (last ? `; now ${last.mode.label}` : "")
         : "Assistance mode over time: no data yet",
     );
+  }
+
+  /** Set the device time that is shown as 0 (the session's first sample). */
+  setOrigin(t0: number): void {
+    if (Number.isFinite(t0)) this.origin = t0;
+  }
+
+  private get originOr0(): number {
+    return Number.isNaN(this.origin) ? 0 : this.origin;
   }
 
   get modeSegments(): readonly ModeSegment[] {

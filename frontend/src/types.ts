@@ -53,6 +53,8 @@ export interface Device {
   online: boolean;
   status: string;
   info: Record<string, unknown>;
+  /** Not in the original contract; sent by the backend: is a control runtime serving this device? */
+  runtime_online?: boolean;
 }
 
 /** One property of a controller's parameter JSON Schema (with the custom `unit` key). */

@@ -51,6 +51,25 @@ export function formatDateTime(s: string | null | undefined): string {
   });
 }
 
+/** Time into a session: "12.3 s", "2:05.3" from one minute, "1:02:05" from one hour. */
+export function formatSessionTime(seconds: number | null | undefined): string {
+  if (seconds === null || seconds === undefined || !Number.isFinite(seconds)) return "—";
+  const neg = seconds < 0;
+  const s = Math.abs(seconds);
+  const pad = (n: number, w = 2) => String(n).padStart(w, "0");
+  let out: string;
+  if (s < 60) out = `${s.toFixed(1)} s`;
+  else if (s < 3600) {
+    const m = Math.floor(s / 60);
+    out = `${m}:${(s - m * 60).toFixed(1).padStart(4, "0")}`;
+  } else {
+    const h = Math.floor(s / 3600);
+    const m = Math.floor((s % 3600) / 60);
+    out = `${h}:${pad(m)}:${pad(Math.floor(s % 60))}`;
+  }
+  return neg ? `−${out}` : out;
+}
+
 /** "1 h 02 min", "3 min 05 s", "12 s". */
 export function formatDuration(seconds: number | null | undefined): string {
   if (seconds === null || seconds === undefined || !Number.isFinite(seconds) || seconds < 0) return "—";

@@ -4,6 +4,7 @@ import {
   degToRad,
   fmt,
   formatDuration,
+  formatSessionTime,
   parseTimestamp,
   radToDeg,
   sessionDurationSeconds,
@@ -28,6 +29,13 @@ describe("formatting", () => {
     expect(fmt(1.236, 2)).toBe("1.24");
     expect(fmt(NaN)).toBe("—");
     expect(fmt(null)).toBe("—");
+  });
+  it("formats time into a session", () => {
+    expect(formatSessionTime(12.34)).toBe("12.3 s");
+    expect(formatSessionTime(125.3)).toBe("2:05.3");
+    expect(formatSessionTime(3725)).toBe("1:02:05");
+    expect(formatSessionTime(-0.5)).toBe("−0.5 s");
+    expect(formatSessionTime(null)).toBe("—");
   });
   it("formats durations", () => {
     expect(formatDuration(12.7)).toBe("12 s");

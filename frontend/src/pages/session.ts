@@ -8,7 +8,7 @@ import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes"
 import { displayParam, fieldsFromSchema, withDefaults, withUnit, type FieldSpec } from "../params";
 import { LIVE_STATUSES, SERIES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
 import { facts, statusBadge, table } from "../ui";
-import { fmt, formatDateTime, formatDuration, RAD_TO_DEG, sessionDurationSeconds } from "../units";
+import { fmt, formatDateTime, formatDuration, formatSessionTime, RAD_TO_DEG, sessionDurationSeconds } from "../units";
 
 export const LIVE_WINDOW_S = 20;
 const MAX_EVENTS_SHOWN = 200;
@@ -73,7 +73,12 @@ function sessionHeading(s: Session, ctl: ControllerInfo | null, statusEl: HTMLEl
   );
 }
 
-function eventRow(e: SessionEvent): HTMLElement {
+function eventTime(t: number | null, origin: number): string {
+  if (typeof t !== "number" || !Number.isFinite(t)) return "—";
+  return formatSessionTime(t - (Number.isFinite(origin) ? origin : 0));
+}
+
+function eventRow(e: SessionEvent, origin: number): HTMLElement {
   const severe = e.kind === "safety_stop" || e.kind === "faulted" || e.kind === "watchdog";
   let detail = e.message || "";
   if (e.kind === "mode_changed" && e.data) {
@@ -83,7 +88,7 @@ function eventRow(e: SessionEvent): HTMLElement {
   return h(
     "li",
     { class: `event event-${e.kind}${severe ? " event-severe" : ""}`, "data-seq": String(e.seq) },
-    h("span", { class: "event-t" }, typeof e.t === "number" && Number.isFinite(e.t) ? `${e.t.toFixed(1)} s` : "—"),
+    h("span", { class: "event-t", "data-t": typeof e.t === "number" ? String(e.t) : "" }, eventTime(e.t, origin)),
     h("span", { class: `event-kind kind-${e.kind}` }, e.kind.replace(/_/g, " ")),
     h("span", { class: "event-msg" }, detail),
   );
@@ -93,6 +98,17 @@ class EventList {
   readonly el: HTMLOListElement;
   private seen = new Set<number>();
   private count = 0;
+  private origin = NaN;
+
+  /** Show event times relative to the session's first sample. */
+  setOrigin(t0: number): void {
+    if (!Number.isFinite(t0) || t0 === this.origin) return;
+    this.origin = t0;
+    this.el.querySelectorAll<HTMLElement>(".event-t").forEach((span) => {
+      const raw = span.dataset.t;
+      span.textContent = eventTime(raw ? Number(raw) : null, t0);
+    });
+  }
 
   constructor(private readonly newestFirst: boolean) {
     this.el = h("ol", { class: "events", testid: "events-list", "aria-live": newestFirst ? "polite" : null });
@@ -103,7 +119,7 @@ class EventList {
       if (this.seen.has(e.seq)) return;
       this.seen.add(e.seq);
     }
-    const row = eventRow(e);
+    const row = eventRow(e, this.origin);
     if (this.newestFirst) this.el.prepend(row);
     else this.el.append(row);
     this.count++;
@@ -133,7 +149,14 @@ async function renderLive(
   controllerP: Promise<ControllerInfo | null>,
 ): Promise<void> {
   const api = ctx.app.api;
-  const ctl = await controllerP;
+  // The session's first recorded sample (device time) is time zero on the charts and in the events.
+  const [ctl, firstT] = await Promise.all([
+    controllerP,
+    api
+      .getTelemetry(session.id, { maxPoints: 2 }, ctx.signal)
+      .then((tel) => (tel?.t?.length ? tel.t[0] : NaN))
+      .catch(() => NaN),
+  ]);
   if (ctx.signal.aborted) return;
 
   const liveCleanups: Array<() => void> = [];
@@ -203,6 +226,14 @@ async function renderLive(
     ),
   );
   charts.mount();
+  let origin = NaN;
+  const setOrigin = (t0: number) => {
+    if (!Number.isFinite(t0)) return;
+    origin = t0;
+    charts.setOrigin(t0);
+    events.setOrigin(t0);
+  };
+  setOrigin(firstT);
 
   // ---- 3D viewer ----
   api
@@ -277,12 +308,13 @@ async function renderLive(
         if (lastSeq >= 0 && msg.seq > lastSeq + 1) missedBatches += msg.seq - lastSeq - 1;
         if (msg.seq > lastSeq) lastSeq = msg.seq;
       }
+      if (Number.isNaN(origin) && msg.t.length) setOrigin(msg.t[0]);
       if (!backfilled) {
         if (!queue.length && msg.t.length) backfill(msg.t[0]);
         queue.push(msg);
         return;
       }
-      buffer.push(msg.t, msg.series);
+      if (buffer.push(msg.t, msg.series).reset && msg.t.length) setOrigin(msg.t[0]); // device clock restarted
       throttle.request();
     } else if (msg.type === "event") {
       events.add(msg);
@@ -454,6 +486,7 @@ async function renderReview(
     .map((s) => [paramLabel(s.name), s.kind === "number" || s.kind === "integer" ? withUnit(s.default as number, s.unit) : String(s.default)] as [string, string]);
 
   const events = new EventList(false);
+  if (telemetry.ok && telemetry.t?.t?.length) events.setOrigin(telemetry.t.t[0]);
   let eventsBlock: HTMLElement;
   if (eventsRes.ok) {
     for (const e of eventsRes.list) events.add(e);
@@ -545,6 +578,7 @@ async function renderReview(
   const charts = new SessionCharts({ live: false, thresholds: thresholdsFromParams(withDefaults(ctl?.params_schema, session.params)) });
   ctx.onCleanup(() => charts.destroy());
   setChildren(chartsBox, charts.el);
+  charts.setOrigin(tel.t[0]);
   charts.mount();
   charts.update(tel.t, (name) => tel.series?.[name]);
   const mode = tel.series?.mode;

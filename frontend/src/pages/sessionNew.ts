@@ -112,12 +112,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       deviceInfo.textContent = devices.length ? "" : "No device is registered. Start a device (simulator or hardware) and refresh.";
       return;
     }
-    const info = Object.entries(d.info ?? {})
-      .filter(([, v]) => typeof v === "string" || typeof v === "number")
-      .slice(0, 6)
-      .map(([k, v]) => `${k}: ${v}`)
-      .join(" · ");
-    deviceInfo.textContent = `${d.kind} · ${d.online ? "online" : "offline"} · status: ${d.status}${info ? " · " + info : ""}`;
+    deviceInfo.textContent = describeDevice(d);
   };
   const fillDevices = () => {
     const keep = deviceSel.value;
@@ -126,7 +121,8 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       deviceSel,
       h("option", { value: "" }, online.length ? "— choose a device —" : "— no device online —"),
       devices.map((d) => {
-        const o = h("option", { value: d.device_id }, `${d.device_id} (${d.kind}) — ${d.online ? d.status : "offline"}`);
+        const state = !d.online ? "offline" : d.runtime_online === false ? `${d.status}, no control runtime` : d.status;
+        const o = h("option", { value: d.device_id }, `${d.device_id} (${d.kind}) — ${state}`);
         o.disabled = !d.online;
         return o;
       }),
@@ -437,4 +433,16 @@ function readRaw(input: ParamInput): string | boolean {
 function writeRaw(input: ParamInput, v: string | boolean): void {
   if (input instanceof HTMLInputElement && input.type === "checkbox") input.checked = Boolean(v);
   else input.value = String(v);
+}
+
+/** One line about a device: kind, state, and the useful parts of its info. */
+export function describeDevice(d: Device): string {
+  const info = d.info ?? {};
+  const parts: string[] = [d.kind, d.online ? "online" : "offline", `status: ${d.status.replace(/_/g, " ")}`];
+  if (d.runtime_online === false) parts.push("no control runtime: start it before starting a session");
+  if (typeof info.dof === "number") parts.push(`${info.dof} DOF`);
+  if (typeof info.rate_hz === "number") parts.push(`${info.rate_hz} Hz`);
+  if (Array.isArray(info.emg_channels) && info.emg_channels.length) parts.push(`sEMG: ${info.emg_channels.join(", ")}`);
+  if (typeof info.description === "string" && info.description) parts.push(info.description);
+  return parts.join(" · ");
 }
