@@ -1,0 +1,1 @@
+"""Reproducible measurements. ``python -m benchmarks`` (``make benchmarks``) writes a JSON report."""

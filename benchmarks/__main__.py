@@ -1,0 +1,77 @@
+"""``python -m benchmarks [--quick]``: run every benchmark, print a table, write benchmarks/results/*.json."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks import closed_loop, recording
+
+
+def _postgres_database() -> str | None:
+    """A fresh database on the local server (REHAB_TEST_POSTGRES_URL), or None when it does not answer."""
+    import uuid
+
+    import psycopg
+
+    url = os.environ.get("REHAB_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:5432/test")
+    try:
+        with psycopg.connect(url, autocommit=True, connect_timeout=3) as conn:
+            name = f"rehab_bench_{uuid.uuid4().hex[:8]}"
+            conn.execute(f'CREATE DATABASE "{name}"')
+    except psycopg.OperationalError:
+        return None
+    return url.rsplit("/", 1)[0] + f"/{name}"
+
+
+def _drop(url: str) -> None:
+    import psycopg
+
+    admin = os.environ.get("REHAB_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:5432/test")
+    with psycopg.connect(admin, autocommit=True) as conn:
+        conn.execute(f'DROP DATABASE IF EXISTS "{url.rsplit("/", 1)[1]}" WITH (FORCE)')
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks")
+    parser.add_argument("--quick", action="store_true", help="shorter runs (a smoke test of the benchmarks)")
+    args = parser.parse_args()
+    minutes = 3.0 if args.quick else 30.0
+    report: dict = {"when": time.strftime("%Y-%m-%dT%H:%M:%S"), "machine": platform.platform(),
+                    "cpus": os.cpu_count(), "results": {}}
+
+    print("closed loop (lockstep PVSED simulator + TPI session loop)…", flush=True)
+    report["results"]["closed_loop"] = closed_loop.run(seconds=10.0 if args.quick else 60.0)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        print(f"recording {minutes:g} min at 500 Hz on SQLite…", flush=True)
+        report["results"]["recording_sqlite"] = recording.run(f"sqlite:///{tmp}/bench.db", minutes)
+    pg = _postgres_database()
+    if pg is not None:
+        try:
+            print(f"recording {minutes:g} min at 500 Hz on PostgreSQL…", flush=True)
+            report["results"]["recording_postgres"] = recording.run(pg, minutes)
+        finally:
+            _drop(pg)
+    else:
+        report["results"]["recording_postgres"] = {"skipped": "PostgreSQL did not answer"}
+
+    for name, result in report["results"].items():
+        print(f"\n{name}")
+        for key, value in result.items():
+            print(f"  {key:32s} {value}")
+    out = Path(__file__).parent / "results"
+    out.mkdir(exist_ok=True)
+    path = out / f"report-{time.strftime('%Y%m%d-%H%M%S')}.json"
+    path.write_text(json.dumps(report, indent=2))
+    print(f"\nreport: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
