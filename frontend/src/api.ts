@@ -341,6 +341,10 @@ export class ApiClient {
   listDevices(signal?: AbortSignal): Promise<Device[]> {
     return this.request("GET", "/devices", { signal });
   }
+  /** Leave a latched protective stop / E-stop (not in the original contract; the backend has it). */
+  resetDevice(deviceId: string): Promise<Device> {
+    return this.request("POST", `/devices/${encodeURIComponent(deviceId)}/reset`);
+  }
   listControllers(signal?: AbortSignal): Promise<ControllerInfo[]> {
     return this.request("GET", "/controllers", { signal });
   }

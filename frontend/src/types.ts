@@ -52,7 +52,7 @@ export interface Device {
   kind: string;
   online: boolean;
   status: string;
-  info: Record<string, unknown>;
+  info: Record<string, unknown> | null;
   /** Not in the original contract; sent by the backend: is a control runtime serving this device? */
   runtime_online?: boolean;
 }

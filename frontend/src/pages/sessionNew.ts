@@ -20,6 +20,9 @@ import { debounce, field, type Field } from "../ui";
 
 type ParamInput = HTMLInputElement | HTMLSelectElement;
 
+/** Device statuses that latch until reset. */
+const STOPPED_STATUSES = ["protective_stop", "estop"];
+
 export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promise<void> {
   ctx.setTitle("New session");
   const api = ctx.app.api;
@@ -34,7 +37,19 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   const deviceField = field("Device", deviceSel, { hint: "Only online devices can be used." });
   const deviceInfo = h("div", { class: "device-info muted", testid: "new-session-device-info", "aria-live": "polite" });
   const deviceRefresh = h("button", { type: "button", class: "btn btn-small" }, "Refresh devices");
-  const deviceMsg = messageBox();
+  const deviceMsg = messageBox("new-session-device-error");
+  // Leaving a latched protective stop is a deliberate, two-step action.
+  const resetBtn = h("button", { type: "button", class: "btn btn-small", testid: "device-reset" }, "Reset protective stop…");
+  const resetConfirm = h("button", { type: "button", class: "btn btn-small btn-danger", testid: "device-reset-confirm" }, "Confirm reset");
+  const resetCancel = h("button", { type: "button", class: "btn btn-small" }, "Cancel");
+  const resetAsk = h(
+    "div",
+    { class: "msg msg-info reset-ask", role: "group", "aria-label": "Confirm device reset" },
+    h("p", null, "Reset only once the cause of the stop is understood and the patient and device are safe."),
+    h("div", { class: "actions" }, resetConfirm, resetCancel),
+  );
+  resetAsk.hidden = true;
+  resetBtn.hidden = true;
 
   const controllerSel = h("select", { id: "ns-controller", testid: "new-session-controller", required: true });
   const controllerField = field("Controller", controllerSel);
@@ -56,7 +71,15 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       patientField.wrap,
       patientMsg.el,
     ),
-    h("section", { class: "ns-step", "aria-label": "Device" }, deviceField.wrap, deviceInfo, h("div", null, deviceRefresh), deviceMsg.el),
+    h(
+      "section",
+      { class: "ns-step", "aria-label": "Device" },
+      deviceField.wrap,
+      deviceInfo,
+      h("div", { class: "actions" }, deviceRefresh, resetBtn),
+      resetAsk,
+      deviceMsg.el,
+    ),
     h("section", { class: "ns-step", "aria-label": "Controller" }, controllerField.wrap, controllerDesc, controllerMsg.el),
     paramsBox,
     startMsg.el,
@@ -108,6 +131,9 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   const selectedDevice = () => devices.find((d) => d.device_id === deviceSel.value) ?? null;
   const showDeviceInfo = () => {
     const d = selectedDevice();
+    const stopped = !!d && d.online && STOPPED_STATUSES.includes(d.status);
+    resetBtn.hidden = !stopped;
+    if (!stopped) resetAsk.hidden = true;
     if (!d) {
       deviceInfo.textContent = devices.length ? "" : "No device is registered. Start a device (simulator or hardware) and refresh.";
       return;
@@ -146,6 +172,38 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     }
   };
   deviceRefresh.addEventListener("click", () => void loadDevices().then(fillControllers));
+  resetBtn.addEventListener("click", () => {
+    resetAsk.hidden = false;
+    resetConfirm.focus();
+  });
+  resetCancel.addEventListener("click", () => {
+    resetAsk.hidden = true;
+    resetBtn.focus();
+  });
+  resetConfirm.addEventListener("click", async () => {
+    const d = selectedDevice();
+    if (!d) return;
+    resetConfirm.disabled = true;
+    deviceMsg.clear();
+    try {
+      await api.resetDevice(d.device_id);
+      resetAsk.hidden = true;
+      await loadDevices();
+      fillControllers();
+      const now = selectedDevice();
+      if (now && STOPPED_STATUSES.includes(now.status)) deviceMsg.info("Reset sent; the device has not reported it yet. Refresh in a moment.");
+      else deviceMsg.info(`Device ${d.device_id} was reset.`);
+    } catch (e) {
+      deviceMsg.error(
+        `The device was not reset. ${describeError(e, {
+          409: "A session may still be running on it, or its runtime refused: stop the session or check the runtime, then try again.",
+          504: "Its control runtime did not answer: check that it is running, then try again.",
+        })}`,
+      );
+    } finally {
+      resetConfirm.disabled = false;
+    }
+  });
 
   // ---- controllers & params ----
   const fillControllers = () => {
@@ -413,7 +471,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     }
     const hints: Record<number, string> = {
       404: "The patient or device no longer exists: reload the page and choose again.",
-      409: "The device is offline or already running a session: stop that session, or choose another device, then try again.",
+      409: "Once that is resolved (stop the other session, reset the device, or choose another one), press Start again.",
       504: "The device's control runtime did not answer in time: check that it is running, then press Start again.",
     };
     startMsg.error(describeError(e, hints));
