@@ -91,5 +91,5 @@ export function link(href: string, text: string, attrs: Attrs = {}): HTMLAnchorE
 
 /** A status pill (running / stopped / faulted / online …). */
 export function badge(text: string, kind: string, testid?: string): HTMLSpanElement {
-  return h("span", { class: `badge badge-${kind.replace(/[^a-z0-9_-]/gi, "")}`, testid: testid ?? null }, text);
+  return h("span", { class: `badge badge-${kind.replace(/[^a-z0-9_-]/gi, "")}`, testid: testid ?? null, "data-status": kind }, text);
 }

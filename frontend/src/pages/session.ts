@@ -400,6 +400,7 @@ async function renderLive(
   function setStatus(status: string): void {
     statusEl.textContent = status;
     statusEl.className = `badge badge-${status.replace(/[^a-z0-9_-]/gi, "")}`;
+    statusEl.dataset.status = status;
   }
 
   stopBtn.addEventListener("click", async () => {
