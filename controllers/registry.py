@@ -64,3 +64,31 @@ def get(name: str) -> ControllerSpec:
 def list_controllers(device_kind: str | None = None) -> list[dict[str, Any]]:
     """JSON-able descriptions of the registered controllers, optionally only those for one device kind."""
     return [s.describe() for s in REGISTRY.values() if device_kind is None or device_kind in s.device_kinds]
+
+
+def parameters_markdown() -> str:
+    """docs/parameters.md, generated from the schemas (``python -m controllers.registry > docs/parameters.md``)."""
+    lines = ["# Controller parameters", "",
+             "Generated from the controllers' parameter schemas (`python -m controllers.registry > docs/parameters.md`;",
+             "a test keeps this page equal to the code). Units as in the schema; the dashboard shows angles in",
+             "degrees. *Group* is where the dashboard's form puts a parameter: **therapy** (set per session),",
+             "**advanced** (research tuning), **model** (filled from the device's `info` and the patient's record",
+             "unless given).", ""]
+    for spec in REGISTRY.values():
+        lines += [f"## {spec.name} — {spec.title}", "", spec.description, "",
+                  f"Device kinds: {', '.join(spec.device_kinds)}.", "",
+                  "| parameter | group | unit | default | minimum | maximum | meaning |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, prop in spec.params_schema["properties"].items():
+            def cell(key: str) -> str:
+                value = prop.get(key)
+                return "—" if value is None else f"{value:g}" if isinstance(value, float) else str(value)
+            meaning = prop.get("description", "").replace("|", "\\|")  # a bar would end the table cell
+            lines.append(f"| `{name}` | {prop.get('x-group', '')} | {prop.get('unit') or '—'} | {cell('default')} | "
+                         f"{cell('minimum')} | {cell('maximum')} | {meaning} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(parameters_markdown(), end="")
