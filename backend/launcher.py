@@ -58,7 +58,7 @@ def children_for(settings: Settings) -> list[Child]:
                       logs / "backend.log")]
     for device_id in [d.strip() for d in settings.device_ids.split(",") if d.strip()]:
         children.append(Child(f"sim-{device_id}", [py, "-m", "devices.sim", "--device", device_id, "--kind",
-                                                   "pvsed", "--patient", "moderate"], logs / f"sim-{device_id}.log"))
+                                                   "pvsed", "--patient", settings.sim_patient], logs / f"sim-{device_id}.log"))
         children.append(Child(f"runtime-{device_id}", [py, "-m", "controllers.runtime", "--device", device_id],
                               logs / f"runtime-{device_id}.log"))
     run_dir = settings.data_dir / "run"

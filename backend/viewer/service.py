@@ -21,12 +21,14 @@ from devices.protocol import TelemetryBatch
 log = logging.getLogger(__name__)
 
 UPDATE_HZ = 30.0
+CAMERA_POSITION = (0.2, -1.3, 0.05)  # m, in front of the sagittal plane in which the forearm moves
+CAMERA_LOOK_AT = (0.1, 0.0, -0.05)
 
 
 class ViewerService:
     def __init__(self, port: int):
         self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
-        self.server.gui.configure_theme(show_share_button=False, control_layout="collapsible")
+        self.server.gui.configure_theme(show_share_button=False, show_logo=False)  # sharing would call out
         self.port = self.server.get_port()  # viser moves to the next port when this one is busy
         self._scenes: dict[int, tuple[str, ArmScene]] = {}
         self._last_update: dict[str, float] = {}
@@ -45,6 +47,9 @@ class ViewerService:
     def _on_connect(self, client: viser.ClientHandle) -> None:
         session_id = self._session_of(client)
         scene = ArmScene(client.scene, f"session {session_id}" if session_id else "no session")
+        client.camera.position = CAMERA_POSITION  # the arm is ~0.6 m tall: look at it from the side, close
+        client.camera.look_at = CAMERA_LOOK_AT
+        client.gui.main_panel.minimize()  # the arm is the point; viser's own panel stays one click away
         with self._lock:
             self._scenes[client.client_id] = (session_id, scene)
         log.info("viewer client %d follows session %s", client.client_id, session_id or "-")
