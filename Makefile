@@ -12,7 +12,7 @@ FRONTEND_SOURCES := $(shell find frontend/src frontend/index.html frontend/vite.
 run: install frontend
 	$(PY) -m backend.launcher
 
-test: install frontend test-python test-frontend
+test: install frontend test-frontend test-python  # pytest last: its summary closes the run
 
 test-python: install frontend
 	$(PY) -m pytest

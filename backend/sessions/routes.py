@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 from typing import Annotated
 
@@ -14,6 +13,7 @@ from starlette.websockets import WebSocketDisconnect
 from backend.auth.service import AuthError, user_from_token
 from backend.db.models import SessionEvent, TherapySession, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, require_roles
+from backend.live.tasks import until_first_returns
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
     EventPublic,
@@ -133,12 +133,7 @@ async def live(websocket: WebSocket, session_id: int, token: str = "") -> None:
             while (await websocket.receive())["type"] != "websocket.disconnect":
                 pass
 
-        tasks = [asyncio.create_task(forward()), asyncio.create_task(drain())]
-        try:
-            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            for task in tasks:
-                task.cancel()
+        await until_first_returns(forward(), drain())
     except WebSocketDisconnect:
         pass
     finally:

@@ -8,7 +8,6 @@ JWT for one session, audience "viewer", so it cannot be used as an API token) th
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
@@ -23,6 +22,7 @@ from starlette.requests import HTTPConnection
 from starlette.websockets import WebSocketDisconnect
 
 from backend.auth.security import ALGORITHM
+from backend.live.tasks import until_first_returns
 
 VIEWER_PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 TICKET_AUDIENCE = "viewer"
@@ -92,12 +92,9 @@ async def viewer_socket(websocket: WebSocket, ticket: str = Query("")) -> None:
             else:
                 await websocket.send_text(data)
 
-    tasks = [asyncio.create_task(browser_to_viewer()), asyncio.create_task(viewer_to_browser())]
     try:
-        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        await until_first_returns(browser_to_viewer(), viewer_to_browser())
     finally:
-        for task in tasks:
-            task.cancel()
         with contextlib.suppress(Exception, WebSocketDisconnect):
             await upstream.close()
         with contextlib.suppress(Exception):
