@@ -80,9 +80,13 @@ class TpiOnPvsed:
                 side = "above the device's maximum" if is_max else "below the device's minimum"
                 raise ParameterError(f"{name} = {value:g} is {side} stiffness {bound:g} (N·m/rad)", parameter=name)
             values.setdefault(name, bound)
+        if info.torque_max:
+            values.setdefault("torque_max", float(info.torque_max[0]))
         for name in ("J_j", "B_j", "J_1", "B_1"):
             if name in info.model:
                 values.setdefault(name, float(info.model[name]))
+        if "J_j" in values:
+            values.setdefault("M_m", values["J_j"])  # the admittance renders the link's own inertia
         if patient.get("mass_kg"):
             values.setdefault("body_mass_kg", float(patient["mass_kg"]))
         if patient.get("forearm_length_m"):
@@ -110,7 +114,8 @@ class TpiOnPvsed:
             self._K_d = tpi.reference_stiffness(params, tuple(activation[:2]), reference.q[0])
         inputs = tpi.TpiInputs(theta_j=device.q[0], dtheta_j=device.qd[0], theta_1=device.motor_q[0],
                                dtheta_1=device.motor_qd[0], stiffness=device.stiffness[0],
-                               theta_ref=reference.q[0], dtheta_ref=reference.qd[0], K_d=self._K_d)
+                               theta_ref=reference.q[0], dtheta_ref=reference.qd[0], K_d=self._K_d,
+                               interaction=device.interaction[0] if device.interaction else None)
         out, state = tpi.step(params, state, inputs, dt)
         row = {
             "theta_ref": reference.q[0], "theta": device.q[0], "theta_compliant": out.theta_compliant,

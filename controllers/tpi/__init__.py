@@ -1,6 +1,6 @@
 """TPI variable stiffness control (Yang, Guo et al., IEEE/ASME TMECH 2023) for the PVSED."""
 
-from .backstepping import BacksteppingGains, BacksteppingResult, backstepping_control
+from .backstepping import BacksteppingGains, BacksteppingLimits, BacksteppingResult, backstepping_control, soft_clip
 from .controller import (
     TpiInputs,
     TpiOutputs,
@@ -13,7 +13,14 @@ from .controller import (
     reference_stiffness,
     step,
 )
-from .impedance import ImpedanceState, ReferenceFilterState, impedance_step, reference_filter_step
+from .impedance import (
+    CatchUpState,
+    ImpedanceState,
+    ReferenceFilterState,
+    catch_up_step,
+    impedance_step,
+    reference_filter_step,
+)
 from .index import MODES, calibrate_a, derived_mode, rate_limit, tpi_index, tpi_stiffness
 from .plant import (
     FilterState,
@@ -21,6 +28,7 @@ from .plant import (
     TorqueObserverState,
     human_torque_estimate,
     lowpass2_step,
+    spring_torque,
     torque_observer_seed,
     torque_observer_step,
 )
@@ -28,6 +36,7 @@ from .plant import (
 __all__ = [
     "MODES",
     "BacksteppingGains",
+    "BacksteppingLimits",
     "BacksteppingResult",
     "FilterState",
     "ImpedanceState",
@@ -40,6 +49,8 @@ __all__ = [
     "TpiState",
     "backstepping_control",
     "calibrate_a",
+    "CatchUpState",
+    "catch_up_step",
     "derived_mode",
     "lowpass2_step",
     "forced_target",
@@ -51,6 +62,8 @@ __all__ = [
     "rate_limit",
     "reference_filter_step",
     "reference_stiffness",
+    "soft_clip",
+    "spring_torque",
     "step",
     "tpi_index",
     "torque_observer_seed",

@@ -1,8 +1,9 @@
 """TPI variable-stiffness controller for the PVSED, one pure step (SCIENCE.md section 3).
 
 Per step: tracking error -> TPI (eq. 17-19) -> stiffness law (eq. 20), clipped and rate-limited ->
-sensorless human torque (eq. 6) -> admittance deflection of the healthy-arm reference (eq. 24-26) ->
-reference filter (derivatives up to 4th order) -> backstepping motor torque (eq. 28-31).
+sensorless human torque (eq. 6, with the measured spring torque when the device reports it) -> admittance
+deflection of the healthy-arm reference (eq. 24-26) -> reference filter (derivatives up to 4th order) ->
+backstepping motor torque (eq. 28-31), its demands kept inside what the VSA and the motor can deliver.
 K_d comes from the healthy arm's activations through the elbow model (:func:`reference_stiffness`), or is
 passed in precomputed (``TpiInputs.K_d``) when the caller runs the muscle model at a lower rate.
 """
@@ -20,10 +21,12 @@ from ..musculoskeletal.elbow import (
     ElbowModel,
     elbow_stiffness,
 )
-from .backstepping import BacksteppingGains, backstepping_control
+from .backstepping import BacksteppingGains, BacksteppingLimits, backstepping_control
 from .impedance import (
     ImpedanceState,
+    CatchUpState,
     ReferenceFilterState,
+    catch_up_step,
     impedance_step,
     reference_filter_step,
     reference_jerk_rate,
@@ -33,10 +36,11 @@ from .plant import PvsedPlant, TorqueObserverState, torque_observer_seed, torque
 
 _M_F = FOREARM_MASS_FRACTION * NOMINAL_BODY_MASS
 _L_F = FOREARM_COM_FRACTION * NOMINAL_FOREARM_HAND_LENGTH
+SPRING_TORQUE_SHARE = 0.85  # of torque_max for the spring; the rest moves the motor frame (J_1 k3 k4 Ups ~ 2.6 N m at 0.1 rad)
 
 
 def forearm_inertia(m_f: float, l_f: float) -> float:
-    """J_h = (2/3) m_f l_f^2 (kg m^2), TPI eq. 7; the admittance mass M_m defaults to it."""
+    """J_h = (2/3) m_f l_f^2 (kg m^2), TPI eq. 7 (the paper's admittance mass; M_m defaults to J_j instead)."""
     return 2.0 / 3.0 * m_f * l_f * l_f
 
 
@@ -46,10 +50,30 @@ class TpiParams:
 
     alpha, beta, sti_ref_torque define K_d = alpha STI / sti_ref_torque + beta and the human stiffness
     alpha tau_h_hat / sti_ref_torque + beta; they override the elbow model's so that one map serves both.
-    Backstepping gains: the paper's k1 = 0.68, k2 = 0.42 give a position loop of only
-    J_j (1 + k1 k2) ~ 0.7 N m/rad, far below sigma_min, so K^TPI would barely change what the patient feels;
-    the defaults k1 = k2 = 30 make the loop ~480 N m/rad stiff, so the admittance (K_m = K^TPI) sets the
-    rendered stiffness (see the tests).
+
+    Defaults that differ from the paper, each for a measured reason (closed loop with the PVSED simulator,
+    tests/controllers/test_tpi_closed_loop.py):
+
+    - k1 = k2 = 10 (paper 0.68, 0.42): the paper's position loop, J_j (1 + k1 k2) ~ 0.7 N m/rad, is far
+      below sigma_min, so K^TPI would barely change what the patient feels. But the loop acts through the
+      soft VSA: it demands a deflection J_j (1 + k1 k2) / K per radian of link error, ~3 at sigma_min for
+      k = 10 (~53 N m/rad loop) but ~28 for k = 30, where 1 deg of error already asks for more than the
+      25 deg end stops allow and a 2-period command delay makes the loop oscillate at the torque limit.
+    - motor_error_weight w = 50 1/s^2 (paper 1): the Lyapunov weight of the motor errors (see
+      backstepping.py). With w = 1 the cross term (K / J_j) delta puts a delayed motor stiffness
+      J_1 K^2 / J_j^2 ~ 260 N m/rad (at K_max) into tau_1, a ~44 Hz mode that one period of command delay
+      drives unstable; w = 50 leaves ~5 N m/rad and keeps V' <= 0.
+    - M_m = J_j (paper: the forearm J_h ~ 0.08 kg m^2): rendering less inertia than the link has makes the
+      inertial feed-forward J_j Delta'' amplify every human torque above the admittance's bandwidth by
+      J_j / M_m ~ 6.6; a 1 N m tremor at 4.5 Hz then swings the spring by +-20 deg into its end stops.
+      The runtime sets M_m to the device's J_j unless given.
+    - reference_filter_bandwidth 30 rad/s (60 before): the filter differentiates the healthy-arm IMU
+      (0.1 deg noise, 200 Hz steps) four times for the backstepping law; at 60 rad/s that alone was
+      ~5 N m RMS of motor-torque chatter, at 30 rad/s ~0.5 N m. The price is the filter's lag on a 4 s
+      curl, 6 (w / p)^2 ~ 1.6 % of its amplitude at the fastest point; in closed loop with the patient the
+      mean error grew by < 0.1 deg.
+    torque_max and deflection_limit_deg bound what the position loop demands (:attr:`limits`);
+    catch_up_time_s and catch_up_speed_deg_s shape the start of a session (see :func:`step`).
     """
 
     R_a_deg: float = 5.0
@@ -61,7 +85,7 @@ class TpiParams:
     sigma_min: float = 16.95
     k_max: float = 119.49
     v_m: float = 0.7
-    M_m: float = forearm_inertia(_M_F, _L_F)
+    M_m: float = 0.53
     patient_threshold: float = 0.9
     robot_threshold: float = 0.1
     stiffness_rate_limit: float = 200.0
@@ -70,8 +94,8 @@ class TpiParams:
     patient_R_p_deg: float = 100.0
     robot_R_a_deg: float = 0.1
     robot_R_p_deg: float = 0.2
-    k1: float = 30.0
-    k2: float = 30.0
+    k1: float = 10.0
+    k2: float = 10.0
     k3: float = 100.0
     k4: float = 50.0
     J_j: float = 0.53
@@ -81,8 +105,13 @@ class TpiParams:
     m_f: float = _M_F
     l_f: float = _L_F
     torque_filter_hz: float = 15.0
-    reference_filter_bandwidth: float = 60.0
+    reference_filter_bandwidth: float = 30.0
     stiffness_derivative_filter_hz: float = 10.0
+    torque_max: float = 40.0
+    deflection_limit_deg: float = 20.0
+    motor_error_weight: float = 50.0
+    catch_up_time_s: float = 0.3
+    catch_up_speed_deg_s: float = 30.0
     elbow: ElbowModel = field(default_factory=ElbowModel)
 
     def __post_init__(self) -> None:
@@ -93,14 +122,14 @@ class TpiParams:
 
     @classmethod
     def for_subject(cls, body_mass: float, forearm_hand_length: float, **overrides) -> "TpiParams":
-        """Per-patient forearm (m_f, l_f, M_m) and elbow model from body mass (kg), forearm-and-hand length (m).
+        """Per-patient forearm (m_f, l_f) and elbow model from body mass (kg), forearm-and-hand length (m).
 
         J_j and B_j stay the paper's device values unless overridden (its B_j = 0.24 does not follow from its
         own eq. 8, which gives ~0.9 N m s/rad for this forearm).
         """
         m_f = FOREARM_MASS_FRACTION * body_mass
         l_f = FOREARM_COM_FRACTION * forearm_hand_length
-        kw = dict(m_f=m_f, l_f=l_f, M_m=forearm_inertia(m_f, l_f),
+        kw = dict(m_f=m_f, l_f=l_f,
                   elbow=ElbowModel.for_subject(body_mass, forearm_hand_length))
         kw.update(overrides)
         return cls(**kw)
@@ -111,7 +140,14 @@ class TpiParams:
 
     @property
     def gains(self) -> BacksteppingGains:
-        return BacksteppingGains(self.k1, self.k2, self.k3, self.k4)
+        return BacksteppingGains(self.k1, self.k2, self.k3, self.k4, self.motor_error_weight)
+
+    @property
+    def limits(self) -> BacksteppingLimits:
+        """What the position loop may demand: a spring torque the motor can hold with headroom left to move
+        its frame (SPRING_TORQUE_SHARE of torque_max), a deflection inside the end stops, tau_1 <= torque_max."""
+        return BacksteppingLimits(spring_torque=SPRING_TORQUE_SHARE * self.torque_max,
+                                  deflection=math.radians(self.deflection_limit_deg), motor_torque=self.torque_max)
 
 
 @dataclass(frozen=True)
@@ -125,6 +161,7 @@ class TpiState:
     stiffness_setpoint: float = 16.95  # N m/rad
     last_stiffness: float = 16.95  # measured K at the previous step (N m/rad)
     stiffness_rate: float = 0.0  # filtered dK/dt (N m/rad/s)
+    catch_up: CatchUpState = CatchUpState()  # start-up offset of theta_jd from theta_ref + Delta, decays to 0
 
 
 @dataclass(frozen=True)
@@ -132,7 +169,8 @@ class TpiInputs:
     """theta_j, theta_1 (rad), dtheta_j, dtheta_1 (rad/s): output link (affected forearm) and main motor;
     stiffness: measured VSA stiffness K (N m/rad); theta_ref (rad), dtheta_ref (rad/s): healthy arm;
     activation: (biceps, triceps) of the healthy arm in [0, 1]; K_d: precomputed reference stiffness
-    (N m/rad) that replaces the elbow-model evaluation when given."""
+    (N m/rad) that replaces the elbow-model evaluation when given; interaction: measured spring torque the
+    VSA delivers to the link (N m, incl. its deflection end stops), used instead of K (theta_1 - theta_j)."""
 
     theta_j: float
     dtheta_j: float
@@ -143,6 +181,7 @@ class TpiInputs:
     dtheta_ref: float
     activation: tuple[float, float] = (0.0, 0.0)
     K_d: float | None = None
+    interaction: float | None = None
 
 
 @dataclass(frozen=True)
@@ -206,18 +245,25 @@ def step(params: TpiParams, state: TpiState, inputs: TpiInputs, dt: float) -> tu
     K = float(inputs.stiffness)
     if not K > 0:
         raise ValueError(f"measured stiffness must be positive, got {K}")
+    tau_j = inputs.interaction
     if not state.started:
+        # bumpless start (a session may start mid-motion, the arm far from the healthy one): the observer at
+        # rest on this sample, the admittance at its equilibrium tau_h_hat / K_m, and the compliant
+        # reference where the link is, moving as it moves; the difference to theta_ref + Delta is the
+        # catch-up offset, which decays at a bounded speed (catch_up_time_s, catch_up_speed_deg_s)
+        observer = torque_observer_seed(params.plant, inputs.theta_j, inputs.dtheta_j, inputs.theta_1, K, tau_j)
+        delta0 = observer.rest.value / state.stiffness_setpoint
         state = replace(
-            state, started=True,
-            observer=torque_observer_seed(params.plant, inputs.theta_j, inputs.dtheta_j, inputs.theta_1, K),
-            reference=ReferenceFilterState(inputs.theta_ref, inputs.dtheta_ref, 0.0, 0.0),
+            state, started=True, observer=observer, impedance=ImpedanceState(delta0, 0.0),
+            reference=ReferenceFilterState(inputs.theta_j, inputs.dtheta_j, 0.0, 0.0),
             last_stiffness=K, stiffness_rate=0.0,
+            catch_up=CatchUpState(inputs.theta_j - inputs.theta_ref - delta0, inputs.dtheta_j - inputs.dtheta_ref),
         )
     plant = params.plant
 
     # sensorless human torque and the rate of the measured stiffness (first-order filtered difference)
     tau_h, observer = torque_observer_step(plant, state.observer, inputs.theta_j, inputs.dtheta_j, inputs.theta_1, K,
-                                           dt, 2.0 * math.pi * params.torque_filter_hz)
+                                           dt, 2.0 * math.pi * params.torque_filter_hz, tau_j)
     blend = -math.expm1(-2.0 * math.pi * params.stiffness_derivative_filter_hz * dt)
     dK = state.stiffness_rate + blend * ((K - state.last_stiffness) / dt - state.stiffness_rate)
 
@@ -236,12 +282,13 @@ def step(params: TpiParams, state: TpiState, inputs: TpiInputs, dt: float) -> tu
 
     # low level: compliant reference and its derivatives, then backstepping
     imp = state.impedance
-    theta_jd = inputs.theta_ref + imp.delta
-    dtheta_jd = inputs.dtheta_ref + imp.ddelta
+    catch_up = state.catch_up
+    theta_jd = inputs.theta_ref + imp.delta + catch_up.offset
+    dtheta_jd = inputs.dtheta_ref + imp.ddelta + catch_up.rate
     ref = state.reference
     r4 = reference_jerk_rate(ref, theta_jd, dtheta_jd, params.reference_filter_bandwidth)
     bs = backstepping_control(plant, params.gains, K, (inputs.theta_j, inputs.dtheta_j, inputs.theta_1, inputs.dtheta_1),
-                              (ref.y, ref.y1, ref.y2, ref.y3, r4), dK, 0.0)
+                              (ref.y, ref.y1, ref.y2, ref.y3, r4), dK, 0.0, tau_j, params.limits, tau_h)
 
     new_state = TpiState(
         started=True,
@@ -251,6 +298,7 @@ def step(params: TpiParams, state: TpiState, inputs: TpiInputs, dt: float) -> tu
         stiffness_setpoint=setpoint,
         last_stiffness=K,
         stiffness_rate=dK,
+        catch_up=catch_up_step(catch_up, dt, params.catch_up_time_s, math.radians(params.catch_up_speed_deg_s)),
     )
     out = TpiOutputs(K_d=K_d, tpi=tpi, stiffness_setpoint=setpoint, mode=mode, tau_h_hat=tau_h,
                      theta_compliant=theta_jd, motor_torque=bs.tau_1, theta_error_deg=theta_e_deg)

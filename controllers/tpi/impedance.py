@@ -42,6 +42,38 @@ def impedance_step(state: ImpedanceState, tau_h: float, dt: float, M_m: float, K
 
 
 @dataclass(frozen=True)
+class CatchUpState:
+    """Start-up offset of the compliant reference (rad) and its rate (rad/s); both decay to 0."""
+
+    offset: float = 0.0
+    rate: float = 0.0
+
+
+def catch_up_step(s: CatchUpState, dt: float, time_constant: float, max_rate: float) -> CatchUpState:
+    """Advance o'' = -2 w o' - w^2 o (critically damped, w = 1 / time_constant) by dt, |o'| <= max_rate.
+
+    The offset starts at the gap between the link and the healthy arm (and their speed difference) and
+    closes without overshoot, at most at max_rate (rad/s); exact closed form inside the rate limit.
+    time_constant in s.
+    """
+    if s.offset == 0.0 and s.rate == 0.0:
+        return s
+    w = 1.0 / time_constant
+    A, B = s.offset, s.rate + w * s.offset  # o(t) = (A + B t) exp(-w t)
+    decay = math.exp(-w * dt)
+    offset = (A + B * dt) * decay
+    rate = (B - w * (A + B * dt)) * decay
+    if abs(rate) > max_rate:  # at the speed limit: move at it
+        rate = math.copysign(max_rate, rate)
+        offset = s.offset + rate * dt
+        if offset * s.offset < 0.0:  # never beyond the target
+            offset, rate = 0.0, 0.0
+    if abs(offset) < 1e-9 and abs(rate) < 1e-9:
+        return CatchUpState()
+    return CatchUpState(offset, rate)
+
+
+@dataclass(frozen=True)
 class ReferenceFilterState:
     """Smoothed reference y and its first three derivatives (rad, rad/s, rad/s^2, rad/s^3)."""
 

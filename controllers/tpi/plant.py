@@ -85,20 +85,33 @@ class TorqueObserverState:
     rest: FilterState = FilterState()
 
 
-def torque_observer_seed(plant: PvsedPlant, theta_j: float, dtheta_j: float, theta_1: float, K: float) -> TorqueObserverState:
-    """Filters at rest on the first sample (no start-up transient)."""
-    rest = plant.B_j * dtheta_j + plant.gravity(theta_j) - K * (theta_1 - theta_j)
+def spring_torque(K: float, theta_1: float, theta_j: float, measured: float | None = None) -> float:
+    """Torque the VSA delivers to the link (N m): the measured one when the device reports it (it includes
+    the deflection end stops, which K (th_1 - th_j) misses), else the linear spring K (th_1 - th_j)."""
+    if measured is not None and math.isfinite(measured):
+        return float(measured)
+    return K * (theta_1 - theta_j)
+
+
+def torque_observer_seed(plant: PvsedPlant, theta_j: float, dtheta_j: float, theta_1: float, K: float,
+                         tau_j: float | None = None) -> TorqueObserverState:
+    """Filters at rest on the first sample (no start-up transient); tau_j: measured spring torque (N m)."""
+    rest = plant.B_j * dtheta_j + plant.gravity(theta_j) - spring_torque(K, theta_1, theta_j, tau_j)
     return TorqueObserverState(FilterState(plant.J_j * dtheta_j, 0.0), FilterState(rest, 0.0))
 
 
 def torque_observer_step(plant: PvsedPlant, state: TorqueObserverState, theta_j: float, dtheta_j: float,
-                         theta_1: float, K: float, dt: float, omega: float) -> tuple[float, TorqueObserverState]:
+                         theta_1: float, K: float, dt: float, omega: float,
+                         tau_j: float | None = None) -> tuple[float, TorqueObserverState]:
     """Sensorless human torque (eq. 6) with theta_j'' from filtered differentiation of the measured rate.
 
     Every term of eq. 6 passes through the same low-pass H (the inertial term as the rate state of H applied
     to J_j th_j'), so the estimate is H tau_h: low-passed but free of the spurious lag terms that filtering
-    only the acceleration would add while the spring torque moves fast. Returns (tau_h_hat in N m, state).
+    only the acceleration would add while the spring torque moves fast. tau_j: the measured spring torque
+    (N m, incl. the deflection end stops); None uses K (th_1 - th_j), which reads an end-stop contact as a
+    human push of the same size. Returns (tau_h_hat in N m, state).
     """
     mom = lowpass2_step(state.momentum, plant.J_j * dtheta_j, dt, omega)
-    rest = lowpass2_step(state.rest, plant.B_j * dtheta_j + plant.gravity(theta_j) - K * (theta_1 - theta_j), dt, omega)
+    rest = lowpass2_step(state.rest, plant.B_j * dtheta_j + plant.gravity(theta_j)
+                         - spring_torque(K, theta_1, theta_j, tau_j), dt, omega)
     return mom.rate + rest.value, TorqueObserverState(mom, rest)

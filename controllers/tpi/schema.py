@@ -2,7 +2,7 @@
 
 Defaults are read from :class:`TpiParams` so the schema and the dataclass cannot disagree. Two subject keys
 (body_mass_kg, forearm_hand_length_m) are not fields: they scale the forearm and elbow model
-(:meth:`TpiParams.for_subject`); explicit m_f, l_f, M_m still override.
+(:meth:`TpiParams.for_subject`); explicit m_f, l_f still override.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ _NUMBERS: dict[str, tuple[str, float | None, float, str]] = {
     "sigma_min": ("N·m/rad", 0.0, 500.0, "Minimal (inherent) VSA stiffness; lower clip of K^TPI."),
     "k_max": ("N·m/rad", 0.0, 500.0, "Maximal VSA stiffness; upper clip of K^TPI (must exceed sigma_min)."),
     "v_m": ("N·m·s/rad per √(N·m/rad)", 0.0, 10.0, "Admittance damping factor: B_m = v_m·√K_m."),
-    "M_m": ("kg·m²", 0.001, 10.0, "Admittance inertia (default: forearm J_h = 2/3·m_f·l_f²)."),
+    "M_m": ("kg·m²", 0.001, 10.0, "Admittance inertia (default: the link-and-forearm inertia J_j; the paper's forearm J_h = 2/3·m_f·l_f² ≈ 0.08 makes the device amplify tremor by J_j/M_m)."),
     "patient_threshold": ("", 0.5, 0.999, "TPI above this is shown as patient-in-charge."),
     "robot_threshold": ("", 0.001, 0.5, "TPI below this is shown as robot-in-charge (must be below patient_threshold)."),
     "stiffness_rate_limit": ("N·m/rad/s", 1.0, 2000.0, "Maximal rate of change of the stiffness set-point."),
@@ -33,7 +33,7 @@ _NUMBERS: dict[str, tuple[str, float | None, float, str]] = {
     "patient_R_p_deg": ("deg", 2.0, 360.0, "R_p used when patient-in-charge is forced (paper: 100)."),
     "robot_R_a_deg": ("deg", 0.01, 5.0, "R_a used when robot-in-charge is forced (paper: 0.1)."),
     "robot_R_p_deg": ("deg", 0.02, 10.0, "R_p used when robot-in-charge is forced (paper: 0.2)."),
-    "k1": ("1/s", 0.01, 1000.0, "Backstepping gain, link position error (paper: 0.68)."),
+    "k1": ("1/s", 0.01, 1000.0, "Backstepping gain, link position error (paper: 0.68; the position loop J_j·(1 + k1·k2) must fit the VSA's deflection range)."),
     "k2": ("1/s", 0.01, 1000.0, "Backstepping gain, link velocity error (paper: 0.42)."),
     "k3": ("1/s", 0.01, 1000.0, "Backstepping gain, motor position error (paper: 100)."),
     "k4": ("1/s", 0.01, 1000.0, "Backstepping gain, motor velocity error (paper: 50)."),
@@ -44,12 +44,17 @@ _NUMBERS: dict[str, tuple[str, float | None, float, str]] = {
     "m_f": ("kg", 0.1, 10.0, "Forearm-and-hand mass (0.022 × body mass)."),
     "l_f": ("m", 0.05, 0.6, "Elbow to forearm-and-hand centre of mass (0.682 × forearm-and-hand length)."),
     "torque_filter_hz": ("Hz", 1.0, 200.0, "Bandwidth of the sensorless human-torque estimate (2nd-order filter)."),
-    "reference_filter_bandwidth": ("1/s", 5.0, 500.0, "Pole of the 4th-order filter giving the reference derivatives."),
+    "reference_filter_bandwidth": ("1/s", 5.0, 500.0, "Pole of the 4th-order filter giving the reference derivatives (higher: more IMU noise in the motor torque)."),
     "stiffness_derivative_filter_hz": ("Hz", 0.5, 100.0, "Bandwidth of the filtered rate of the measured stiffness."),
+    "torque_max": ("N·m", 0.1, 500.0, "Main motor torque limit: the demand saturates there and the spring torque demanded stays below 85 % of it (default: the device's)."),
+    "motor_error_weight": ("1/s²", 0.001, 10000.0, "Lyapunov weight w of the motor errors: the backstepping cross term is K/(J_j·w)·δ (paper: w = 1, which command latency destabilises at high K)."),
+    "catch_up_time_s": ("s", 0.01, 10.0, "Time constant with which the compliant reference joins the healthy arm after the start."),
+    "catch_up_speed_deg_s": ("deg/s", 1.0, 360.0, "Largest speed of that catch-up (a session may start with the arms far apart)."),
+    "deflection_limit_deg": ("deg", 1.0, 90.0, "Largest VSA deflection the position loop demands (PVSED: end stops at 25°)."),
 }
 _SUBJECT: dict[str, tuple[str, float, float, float, str]] = {
-    "body_mass_kg": ("kg", 20.0, 250.0, 70.0, "Patient body mass: scales m_f, M_m and the elbow model."),
-    "forearm_hand_length_m": ("m", 0.25, 0.7, 0.45, "Elbow to fingertip length: scales l_f, M_m and the elbow model."),
+    "body_mass_kg": ("kg", 20.0, 250.0, 70.0, "Patient body mass: scales m_f and the elbow model."),
+    "forearm_hand_length_m": ("m", 0.25, 0.7, 0.45, "Elbow to fingertip length: scales l_f and the elbow model."),
 }
 # Form groups ("x-group"): what a therapist sets per session, what a researcher tunes, and the plant and
 # subject model that the runtime fills from the device's info and the patient's record unless given.

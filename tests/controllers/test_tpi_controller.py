@@ -21,11 +21,21 @@ def hold(theta):
 def test_tracks_the_healthy_arm_without_human_torque():
     log = simulate(P, 4.0, curl)
     err = np.degrees(np.abs(log.theta_ref - log.theta_j))[300:]
-    assert err.max() < 0.5
+    # what remains is the reference filter's lag on the curl: ~6 (w / p)^2 of its 50 deg amplitude
+    w, p = 2 * math.pi / 4.0, P.reference_filter_bandwidth
+    assert err.max() < 1.1 * 6 * (w / p) ** 2 * 50.0 + 0.05
     assert np.abs(log.tau_h_hat).max() < 0.05  # the sensorless estimate sees no human torque
     assert log.tpi.min() > 0.99 and set(log.mode) == {"patient_in_charge"}
     assert np.allclose(log.stiffness_setpoint, P.sigma_min, atol=0.01)  # TPI ~ 0.9999, not 1
     assert np.all(np.isfinite(log.motor_torque))
+
+
+def loop_stiffness(K):
+    """Static stiffness (N m/rad) of the backstepping position loop against a constant human torque, from
+    the error equations of backstepping.py at rest: J_j (1 + k1 k2) e - K Ups = -tau_h with
+    Ups = -c k1 e / (k3 + 1 / k4), c = K / (J_j w) the cross-term coefficient."""
+    c = K / (P.J_j * P.motor_error_weight)
+    return P.J_j * (1 + P.k1 * P.k2) + K * c * P.k1 / (P.k3 + 1 / P.k4)
 
 
 def _push(mode, torque, duration=3.0):
@@ -40,9 +50,8 @@ def test_device_yields_in_the_direction_of_the_push(torque):
     log, deflection = _push("patient_in_charge", torque)
     assert math.copysign(1.0, deflection) == math.copysign(1.0, torque)
     assert log.tau_h_hat[-1] == pytest.approx(torque, abs=1e-3)
-    # the admittance renders K^TPI = sigma_min, in series with the stiff position loop J_j (1 + k1 k2)
-    loop = P.J_j * (1 + P.k1 * P.k2)
-    expected = 1 / (1 / P.sigma_min + 1 / loop)
+    # the admittance renders K^TPI = sigma_min, in series with the position loop
+    expected = 1 / (1 / P.sigma_min + 1 / loop_stiffness(P.sigma_min))
     assert abs(torque / deflection) == pytest.approx(expected, rel=0.1)
     # the compliant reference is where the admittance puts it: theta_ref + tau / K_m
     assert log.theta_compliant[-1] - log.theta_ref[-1] == pytest.approx(torque / P.sigma_min, rel=0.02)
@@ -53,7 +62,7 @@ def test_robot_in_charge_is_stiffer_than_patient_in_charge():
     _, d_patient = _push("patient_in_charge", 3.0)
     assert log_r.stiffness_setpoint[-1] == pytest.approx(P.k_max)
     assert 0 < d_robot < d_patient / 4
-    assert 3.0 / d_robot > 0.75 * P.k_max
+    assert 3.0 / d_robot == pytest.approx(1 / (1 / P.k_max + 1 / loop_stiffness(P.k_max)), rel=0.1)
 
 
 def test_forced_mode_changes_ramp_the_stiffness():
@@ -110,7 +119,7 @@ def test_params_for_subject_and_shared_stiffness_map():
     assert p.m_f == pytest.approx(P.m_f) and p.l_f == pytest.approx(P.l_f) and p.M_m == pytest.approx(P.M_m)
     q = TpiParams.for_subject(85.0, 0.48, alpha=8.0)
     assert q.m_f == pytest.approx(0.022 * 85) and q.l_f == pytest.approx(0.682 * 0.48)
-    assert q.M_m == pytest.approx(2 / 3 * q.m_f * q.l_f ** 2)
+    assert q.M_m == P.M_m == P.J_j  # the admittance renders the link-and-forearm inertia, not J_h alone
     assert q.elbow.alpha == 8.0 and q.elbow.sti_ref_torque == q.sti_ref_torque
     with pytest.raises(ValueError):
         TpiParams(forced_mode="bogus")
@@ -119,7 +128,8 @@ def test_params_for_subject_and_shared_stiffness_map():
 def test_paper_gains_leave_the_stiffness_without_effect():
     """Why the default k1, k2 differ from the paper's: with k1 = 0.68, k2 = 0.42 the position loop is only
     J_j (1 + k1 k2) ~ 0.7 N m/rad stiff, so even robot-in-charge (K = 119.49) lets a 3 N m push move the
-    arm by a large angle; the defaults render most of K^TPI."""
+    arm by a large angle; the defaults render about half of K_max (and all they can through the soft VSA
+    at sigma_min, see TpiParams)."""
     paper = replace(P, k1=0.68, k2=0.42, forced_mode="robot_in_charge")
     log = simulate(paper, 3.0, hold(0.8), tau_h=lambda t, x: 3.0 if t >= 0.5 else 0.0)
     rendered_paper = 3.0 / (log.theta_j[-1] - log.theta_ref[-1])

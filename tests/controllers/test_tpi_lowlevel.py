@@ -9,13 +9,17 @@ from scipy.integrate import solve_ivp
 
 from controllers.tpi import (
     BacksteppingGains,
+    BacksteppingLimits,
+    CatchUpState,
     ImpedanceState,
     PvsedPlant,
     ReferenceFilterState,
     backstepping_control,
+    catch_up_step,
     human_torque_estimate,
     impedance_step,
     reference_filter_step,
+    soft_clip,
     torque_observer_seed,
     torque_observer_step,
 )
@@ -115,8 +119,9 @@ def _K_varying(t):
     return 60.0 + 40.0 * math.sin(2 * t), 80.0 * math.cos(2 * t), -160.0 * math.sin(2 * t)
 
 
-@pytest.mark.parametrize("gains", [BacksteppingGains(), BacksteppingGains(30.0, 30.0, 100.0, 50.0)],
-                         ids=["paper", "default"])
+@pytest.mark.parametrize("gains", [BacksteppingGains(), BacksteppingGains(30.0, 30.0, 100.0, 50.0),
+                                   BacksteppingGains(10.0, 10.0, 100.0, 50.0, 50.0)],
+                         ids=["paper", "stiff", "default (weighted)"])
 @pytest.mark.parametrize("K_of_t", [_K_const, _K_varying], ids=["K const", "K varying"])
 def test_lyapunov_function_is_non_increasing(gains, K_of_t):
     def control(t, x):
@@ -132,14 +137,14 @@ def test_lyapunov_function_is_non_increasing(gains, K_of_t):
     assert sol.success
     ts = np.linspace(0.0, 6.0, 3001)
     res = [control(t, sol.sol(t))[0] for t in ts]
-    V = np.array([r.lyapunov for r in res])
+    V = np.array([r.lyapunov_weighted(gains.w) for r in res])
     assert np.all(np.diff(V) <= 1e-9 * (1 + V[:-1]))
     assert V[-1] < 1e-3 * V[0]
     # and its rate is the negative definite form -k1 e^2 - k2 delta^2 - k3 Ups^2 - k4 Gam^2
-    Vdot = np.array([-(gains.k1 * r.e ** 2 + gains.k2 * r.delta ** 2 + gains.k3 * r.upsilon ** 2
-                       + gains.k4 * r.gamma ** 2) for r in res])
+    Vdot = np.array([-(gains.k1 * r.e ** 2 + gains.k2 * r.delta ** 2 + gains.w * gains.k3 * r.upsilon ** 2
+                       + gains.w * gains.k4 * r.gamma ** 2) for r in res])
     fine = np.linspace(2.0, 2.5, 2001)
-    Vf = np.array([control(t, sol.sol(t))[0].lyapunov for t in fine])
+    Vf = np.array([control(t, sol.sol(t))[0].lyapunov_weighted(gains.w) for t in fine])
     Vdf = np.interp(fine, ts, Vdot)
     assert np.max(np.abs(np.gradient(Vf, fine) - Vdf)[2:-2]) < 1e-3 * np.max(np.abs(Vdf)) + 1e-9
 
@@ -154,3 +159,90 @@ def test_backstepping_tracks_at_1_khz_zero_order_hold():
         errs.append(abs(r.e))
         x = rk4(lambda s: PLANT.derivatives(s, r.tau_1, 0.0, K), x, dt)
     assert max(errs[500:]) < math.radians(0.05)
+
+
+# --- device limits, measured spring torque, start-up ----------------------------------------------------
+
+def test_soft_clip_is_a_smooth_saturation():
+    L = 0.35
+    x = np.linspace(-4 * L, 4 * L, 4001)
+    v = np.array([soft_clip(float(xi), L) for xi in x])
+    assert np.all(np.abs(v[:, 0]) <= L * (1 + 1e-12)) and np.all(np.diff(v[:, 0]) > -1e-12)  # bounded, monotonic
+    assert np.allclose(v[::-1, 0], -v[:, 0])  # odd
+    inner = np.abs(x) <= 0.6 * L
+    assert np.allclose(v[inner, 0], x[inner], rtol=0.01)  # the identity well inside the limit
+    h = x[1] - x[0]  # the returned derivatives are those of the returned value
+    assert np.max(np.abs(np.gradient(v[:, 0], h) - v[:, 1])[1:-1]) < 1e-4
+    assert np.max(np.abs(np.gradient(v[:, 1], h) - v[:, 2])[1:-1]) < 1e-2 * np.abs(v[:, 2]).max()
+    assert soft_clip(3.0, math.inf) == (3.0, 1.0, 0.0)
+
+
+def test_an_end_stop_contact_is_not_a_human_push():
+    """The spring torque the link gets includes the VSA's end stops (stiff beyond 25 deg). With the measured
+    spring torque the estimate stays the human torque; with K (th_1 - th_j) it reads the stop as a push."""
+    dt, K, omega, limit, k_stop = 1e-3, 16.95, 2 * math.pi * 15, math.radians(25), 200.0
+    t = np.arange(0, 2.0, dt)
+    tau_h = 1.0 * np.sin(2 * np.pi * 0.5 * t)
+    tau_1 = 12.0 * np.minimum(t, 1.0)  # drives the spring into its stop
+
+    def spring(x):
+        d = x[2] - x[0]
+        return K * d + k_stop * max(abs(d) - limit, 0.0) * math.copysign(1.0, d)
+
+    def rhs(x, k):
+        s = spring(x)
+        return (x[1], (s + tau_h[k] - PLANT.B_j * x[1] - PLANT.gravity(x[0])) / PLANT.J_j,
+                x[3], (tau_1[k] - PLANT.B_1 * x[3] - s) / PLANT.J_1)
+
+    x = (0.5, 0.0, 0.5 + PLANT.gravity(0.5) / K, 0.0)
+    measured = torque_observer_seed(PLANT, x[0], x[1], x[2], K, spring(x))
+    linear = torque_observer_seed(PLANT, x[0], x[1], x[2], K)
+    est_m, est_l, stop = [], [], []
+    for k in range(len(t)):
+        e, measured = torque_observer_step(PLANT, measured, x[0], x[1], x[2], K, dt, omega, spring(x))
+        f, linear = torque_observer_step(PLANT, linear, x[0], x[1], x[2], K, dt, omega)
+        est_m.append(e), est_l.append(f), stop.append(spring(x) - K * (x[2] - x[0]))
+        for _ in range(4):
+            x = rk4(lambda s: rhs(s, k), x, dt / 4)
+    H = signal.lti([omega ** 2], [1, 2 * math.sqrt(0.5) * omega, omega ** 2])
+    _, ref, _ = signal.lsim(H, tau_h, t, interp=False)
+    in_stop = np.array(stop) > 1.0
+    assert in_stop.mean() > 0.2
+    assert np.abs(np.array(est_m) - ref).max() < 0.05
+    assert np.abs(np.array(est_l) - ref)[in_stop].max() > 5.0  # the old reading: a phantom push
+
+
+def test_the_limits_bound_what_the_position_loop_demands():
+    K, z, gains = 16.95, (0.5, 0.0, 0.5, 0.0), BacksteppingGains(10.0, 10.0, 100.0, 50.0, 50.0)
+    lim = BacksteppingLimits(spring_torque=34.0, deflection=math.radians(20), motor_torque=5.0)
+    far = (0.5 + math.radians(30), 0.0, 0.0, 0.0, 0.0)  # 30 deg of link error
+    free = backstepping_control(PLANT, gains, K, z, far)
+    held = backstepping_control(PLANT, gains, K, z, far, limits=lim)
+    assert free.theta_1_desired - z[0] > math.radians(60)  # unlimited: beyond the 25 deg end stops
+    assert 0 < held.theta_1_desired - z[0] <= math.radians(20) + 1e-12
+    assert held.tau_1 == 5.0 and held.saturated and held.tau_1_unsaturated > 5.0
+    # inside the limits the limited law is the law
+    near = (0.5 + math.radians(0.5), 0.0, 0.0, 0.0, 0.0)
+    a, b = backstepping_control(PLANT, gains, K, z, near), backstepping_control(PLANT, gains, K, z, near, limits=lim)
+    assert b.tau_1_unsaturated == pytest.approx(a.tau_1, rel=0.01)
+    assert b.theta_1_desired - z[0] == pytest.approx(a.theta_1_desired - z[0], rel=0.005)  # 9 deg of 20 deg
+
+
+def test_catch_up_closes_the_gap_without_overshoot_at_a_bounded_speed():
+    dt, T, v_max = 2e-3, 0.3, math.radians(30)
+    s = CatchUpState(math.radians(-40), 0.5)  # behind the healthy arm and moving away from it
+    offsets, rates = [], []
+    for _ in range(int(4.0 / dt)):
+        s = catch_up_step(s, dt, T, v_max)
+        offsets.append(s.offset), rates.append(s.rate)
+    offsets, rates = np.array(offsets), np.array(rates)
+    assert np.all(np.abs(rates) <= v_max + 1e-12)
+    assert np.all(offsets <= 1e-12) and abs(offsets[-1]) < 1e-4  # never beyond the target, and there
+    # inside the limit it is the critically damped o'' = -2 o' / T - o / T^2
+    sol = solve_ivp(lambda t, y: [y[1], -2 * y[1] / T - y[0] / T ** 2], (0, 1.0), [0.05, 0.0],
+                    rtol=1e-10, atol=1e-12, dense_output=True)
+    s, got = CatchUpState(0.05, 0.0), []
+    for _ in range(500):
+        s = catch_up_step(s, dt, T, v_max)
+        got.append(s.offset)
+    assert np.allclose(got, sol.sol(np.arange(1, 501) * dt)[0], atol=1e-9)
