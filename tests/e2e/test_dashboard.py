@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 
 import pytest
@@ -46,9 +47,8 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     device = page.get_by_test_id("new-session-device")
     _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
     page.get_by_test_id("start-session").click()
-    page.wait_for_url("**/sessions/*", timeout=10_000)
+    page.wait_for_url(re.compile(r"/sessions/\d+$"), timeout=10_000)
     session_url = page.url
-    assert "/sessions/new" not in session_url
 
     # the plots change: live samples keep arriving and the charts are drawn
     page.get_by_test_id("chart-angles").locator("canvas").first.wait_for(timeout=10_000)

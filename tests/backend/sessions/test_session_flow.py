@@ -35,6 +35,10 @@ def stack(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFacto
 
 
 def _patient_id(client) -> int:
+    """The first demo patient, with the device ready (a test before may have left it in a protective stop)."""
+    device = next(d for d in client.get("/api/v1/devices").json() if d["device_id"] == "pvsed-1")
+    if device["status"] in ("protective_stop", "estop"):
+        assert client.post("/api/v1/devices/pvsed-1/reset").status_code == 200
     return client.get("/api/v1/patients").json()["items"][0]["id"]
 
 
