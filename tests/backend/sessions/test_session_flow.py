@@ -81,7 +81,7 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         assert stopped.json()["status"] == "stopped"
         recorded = _wait(lambda: client.get(f"/api/v1/sessions/{session['id']}").json()["sample_count"] > 0
                          and client.get(f"/api/v1/sessions/{session['id']}").json(), 10, "the recording")
-        telemetry = client.get(f"/api/v1/sessions/{session['id']}/telemetry", params={"max_points": 1_000_000}).json()
+        telemetry = client.get(f"/api/v1/sessions/{session['id']}/telemetry", params={"max_points": 200_000}).json()
         assert len(telemetry["t"]) == recorded["sample_count"] > 1000
         assert all(b > a for a, b in zip(telemetry["t"], telemetry["t"][1:])), "samples out of order or twice"
         kinds = [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events").json()]
@@ -124,7 +124,7 @@ def test_killing_the_runtime_leaves_the_device_in_protective_stop_and_the_data_i
         session = _wait(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "faulted"
                         and s, 5, "the session to fault")
         assert "protective stop" in session["fault_reason"]
-        telemetry = client.get(f"/api/v1/sessions/{session_id}/telemetry", params={"max_points": 1_000_000}).json()
+        telemetry = client.get(f"/api/v1/sessions/{session_id}/telemetry", params={"max_points": 200_000}).json()
         assert len(telemetry["t"]) == session["sample_count"] > 500
         # the launcher restarts the runtime; it comes up idle and the device needs an explicit reset
         _wait(lambda: all(d["runtime_online"] for d in client.get("/api/v1/devices").json()), 15, "the restart")
