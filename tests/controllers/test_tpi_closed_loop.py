@@ -7,7 +7,7 @@ protective stop; motor torque inside the 40 N m limit always and far below it mo
 spring inside its 25 deg end stops; the sensorless estimate equal to the patient's true torque through the
 estimator's own low-pass; the stiffness set-point equal to eq. 20 (rate-limited) on the logged TPI, K_d
 and tau_h_hat; forced modes ordered like the paper's (robot-in-charge: K_max and the smaller error).
-The 60 s table of every profile and scenario: ``python -m tests.controllers.closed_loop``.
+The 60 s table of every profile and scenario: ``python -m controllers.simulate``.
 """
 
 import math
@@ -21,7 +21,7 @@ from controllers.tpi import calibrate_a, rate_limit, tpi_stiffness
 from devices.node.node import DeviceNode
 from devices.sim.pvsed.device import PvsedDevice
 
-from .closed_loop import PATIENT, run_session
+from controllers.simulate import PATIENT, run_session
 
 PROFILES = ("mild", "moderate", "severe")
 SCENARIOS = {  # lockstep from rest; later starts catch the arm mid-curl (the curl starts at 2 s, peaks at 4 s)

@@ -1,5 +1,6 @@
-"""Closed-loop harness: the PVSED simulator in its device node (lockstep, 500 Hz control, 1 kHz physics)
-against the runtime's SessionLoop with the TPI law, through the real bus codec (test code).
+"""The offline closed-loop simulator: the PVSED simulator in its device node (lockstep, 500 Hz control,
+1 kHz physics) against the runtime's very SessionLoop with the TPI law, through the real bus codec — the
+same code a session over the bus runs, without processes or a wall clock.
 
 Two things a lockstep run hides are added on purpose: a command latency (``delay_periods``: commands wait in
 a queue for that many extra control periods before ``node.on_command``, as over the bus where they arrive
@@ -7,7 +8,8 @@ one or two periods late) and a session that starts while the virtual patient's a
 (``activate_at_s``: the device stays compliant until then). Next to the session's own telemetry the run
 keeps the simulator's ground truth per control period (true human torque, spring deflection, link speed).
 
-``python -m tests.controllers.closed_loop [seconds]`` prints the table of every profile and scenario.
+``python -m controllers.simulate [seconds]`` prints the table of every profile and scenario; tests and
+benchmarks call ``run_session``.
 """
 
 from __future__ import annotations
