@@ -1,8 +1,9 @@
 """``make run``: the whole platform on its embedded default, supervised.
 
 Prepares the data folder (SQLite database migrated to head, demo clinic seeded, password printed), then
-starts and supervises the backend, one device simulator and one control runtime per device in
-``REHAB_DEVICE_IDS``, linked by Zenoh over loopback (the backend's session listens, the others connect).
+starts and supervises the bus router (listening on ``REHAB_ZENOH_LISTEN``), the backend, and one device
+simulator and one control runtime per device in ``REHAB_DEVICE_IDS``, all Zenoh clients of the router
+over loopback (``REHAB_ZENOH_CONNECT``).
 A child that dies is restarted with a back-off; Ctrl-C or SIGTERM stops every child and exits.
 Each child's output goes to ``<data_dir>/logs/<name>.log``.
 """
@@ -35,11 +36,13 @@ class Child:
     started_at: float = field(default=0.0)
 
     pid_path: Path | None = None
+    realtime: bool = False  # a control-loop process: real-time scheduling
 
     def start(self, env: dict[str, str]) -> None:
         log = open(self.log_path, "ab")
         self.process = subprocess.Popen(self.argv, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                        start_new_session=True)  # Ctrl-C reaches us; we stop the children
+                                        start_new_session=True,  # Ctrl-C reaches us; we stop the children
+                                        preexec_fn=_realtime if self.realtime else None)
         log.close()
         self.started_at = time.monotonic()
         if self.pid_path is not None:  # for operators (and fault tests) that need to signal one process
@@ -50,17 +53,41 @@ class Child:
             self.process.terminate()
 
 
+REALTIME_PRIORITY = 10  # SCHED_FIFO, low among real-time priorities (kernel threads use 50 and up)
+REALTIME_NICE = -10  # where real-time scheduling is not allowed
+
+
+def _realtime() -> None:
+    """The device clock, the control loop and the bus router between them keep a 40 ms watchdog: on a busy
+    machine they must not wait behind the backend or a browser, so they run under SCHED_FIFO as control
+    loops do (all sleep between ticks; the kernel's real-time throttling keeps a share for everything else). Needs root or
+    CAP_SYS_NICE; otherwise a lower niceness, otherwise unchanged."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) > 1:  # the control loops share the last CPU; the web side and a local browser keep the rest
+        os.sched_setaffinity(0, cpus[-1:])
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
+    except (OSError, AttributeError):
+        try:
+            os.nice(REALTIME_NICE)
+        except OSError:
+            pass
+
+
 def children_for(settings: Settings) -> list[Child]:
     py = sys.executable
     logs = settings.log_dir
-    children = [Child("backend", [py, "-m", "uvicorn", "--factory", "backend.app:create_app", "--host",
+    children = [Child("bus-router", [py, "-m", "devices.protocol.router", "--listen", settings.zenoh_listen],
+                      logs / "bus-router.log", realtime=True),
+                Child("backend", [py, "-m", "uvicorn", "--factory", "backend.app:create_app", "--host",
                                   settings.http_host, "--port", str(settings.http_port), "--log-level", "warning"],
                       logs / "backend.log")]
     for device_id in [d.strip() for d in settings.device_ids.split(",") if d.strip()]:
         children.append(Child(f"sim-{device_id}", [py, "-m", "devices.sim", "--device", device_id, "--kind",
-                                                   "pvsed", "--patient", settings.sim_patient], logs / f"sim-{device_id}.log"))
+                                                   "pvsed", "--patient", settings.sim_patient], logs / f"sim-{device_id}.log",
+                              realtime=True))
         children.append(Child(f"runtime-{device_id}", [py, "-m", "controllers.runtime", "--device", device_id],
-                              logs / f"runtime-{device_id}.log"))
+                              logs / f"runtime-{device_id}.log", realtime=True))
     run_dir = settings.data_dir / "run"
     run_dir.mkdir(parents=True, exist_ok=True)
     for child in children:
@@ -114,7 +141,8 @@ def main() -> int:
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
 
-    backend, others = children[0], children[1:]
+    router, backend, others = children[0], children[1], children[2:]
+    router.start(env)
     backend.start(env)
     url = f"http://{settings.http_host}:{settings.http_port}"
     if not wait_healthy(f"{url}/api/v1/health", backend.process):

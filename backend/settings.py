@@ -31,11 +31,10 @@ class Settings(BaseSettings):
     auto_migrate: bool = True  # run `alembic upgrade head` at backend start-up
     cors_origins: list[str] = []
 
-    zenoh_listen: str = "tcp/127.0.0.1:7447"  # the backend's session listens here (embedded default)
-    zenoh_connect: str = "tcp/127.0.0.1:7447"  # runtimes and device nodes connect here
-    # Runtimes and device nodes are Zenoh clients; the backend's listening session is the router between
-    # them in the embedded default (Zenoh peers do not forward for each other). Behind a separate router
-    # (docker-compose) the backend is a client too.
+    zenoh_listen: str = "tcp/127.0.0.1:7447"  # where the launcher's bus router listens (embedded default)
+    zenoh_connect: str = "tcp/127.0.0.1:7447"  # where the backend, runtimes and device nodes connect
+    # Every process is a Zenoh client of one router (Zenoh peers with scouting off do not forward for each
+    # other): the launcher's `devices.protocol.router` in the embedded default, a Zenoh router in a deployment.
     zenoh_mode: Literal["peer", "client"] = "client"
 
     bus_enabled: bool = True  # the backend's Zenoh session, recorder and live hub (off in pure API tests)

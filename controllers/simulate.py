@@ -47,6 +47,7 @@ class Run:
     deflection_max: float
     velocity_max: float
     info: dict = field(default_factory=dict)
+    events: list = field(default_factory=list)  # the session's SessionEvents
 
     @property
     def error_deg(self) -> np.ndarray:
@@ -87,6 +88,7 @@ def run_session(profile: str = "moderate", seconds: float = 10.0, params: dict |
     rows: dict[str, list[float]] = collections.defaultdict(list)
     modes: list[str] = []
     fault, fault_t = "", math.nan
+    events: list = []
     start = int(round(activate_at_s * rate_hz))
     for i in range(start + int(round(seconds * rate_hz))):
         if i == start:
@@ -109,6 +111,7 @@ def run_session(profile: str = "moderate", seconds: float = 10.0, params: dict |
                 loop.on_reference(message)
             elif isinstance(message, DeviceState):
                 result = loop.on_state(message)
+                events.extend(result.events)
                 if result.fault and not fault:
                     fault, fault_t = result.fault, message.t
                 if result.command is not None:
@@ -129,7 +132,7 @@ def run_session(profile: str = "moderate", seconds: float = 10.0, params: dict |
                modes=np.asarray(modes), fault=fault, fault_t=fault_t, torque_max=plant.torque_max,
                deflection_max=plant.deflection_max, velocity_max=node.info.velocity_max[0],
                info={"profile": profile, "delay_periods": delay_periods, "activate_at_s": activate_at_s,
-                     "mode": mode or "auto", "seconds": seconds})
+                     "mode": mode or "auto", "seconds": seconds}, events=events)
 
 
 def _collect(batch, rows_t, rows, modes) -> None:

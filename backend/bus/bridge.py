@@ -1,6 +1,6 @@
 """The backend's Zenoh session.
 
-It listens on ``REHAB_ZENOH_LISTEN`` (runtimes and device nodes connect to it in the embedded default),
+It is a client of the bus router (``REHAB_ZENOH_CONNECT``), follows device and runtime liveliness,
 follows device and runtime liveliness, keeps each device's info and latest state, forwards control
 queries to runtimes, and hands every telemetry batch and session event to its sinks (the recorder and
 the live hub). Zenoh callbacks only decode and hand over; nothing here blocks the network threads.
@@ -34,6 +34,10 @@ from devices.protocol import (
 from devices.protocol.bus import open_session
 
 log = logging.getLogger(__name__)
+
+CONNECT_TIMEOUT_MS = 15_000  # how long start-up waits for the bus router
+STATE_RING = 64  # device states kept when the backend falls behind (newest win)
+STREAM_FIFO = 20_000  # telemetry batches / events buffered (~6 min at 50 batches/s)
 
 
 class RuntimeUnavailable(Exception):
@@ -76,14 +80,29 @@ class BusBridge:
         self._runtime_lost_sinks: list[Callable[[str], None]] = []
         self._telemetry_sinks = [on_telemetry] if on_telemetry else []
         self._event_sinks = [on_event] if on_event else []
-        self.z = open_session(mode=mode, listen=listen, connect=connect)
+        self.z = open_session(mode=mode, listen=listen, connect=connect, connect_timeout_ms=CONNECT_TIMEOUT_MS)
         self._handles = [
             self.z.liveliness().declare_subscriber(keys.ALL_DEVICES_ALIVE, self._on_device_alive, history=True),
             self.z.liveliness().declare_subscriber(keys.ALL_RUNTIMES_ALIVE, self._on_runtime_alive, history=True),
-            self.z.declare_subscriber(f"{keys.PREFIX}/device/*/state", self._on_state),
-            self.z.declare_subscriber(keys.ALL_SESSION_TELEMETRY, self._on_telemetry),
-            self.z.declare_subscriber(keys.ALL_SESSION_EVENTS, self._on_event),
         ]
+        # The streams go through Zenoh's own channels and are drained by threads of ours: a Python callback
+        # would run on Zenoh's network threads and wait there for the GIL whenever the web app holds it —
+        # and in the embedded default those threads route every state and command between device and
+        # runtime. States: only the newest matters (a ring drops the oldest); telemetry and events: nothing
+        # may be dropped (a FIFO deep enough for minutes; the runtime's spool fills any gap anyway).
+        streams = [
+            (f"{keys.PREFIX}/device/*/state", zenoh.handlers.RingChannel(STATE_RING), self._on_state),
+            (keys.ALL_SESSION_TELEMETRY, zenoh.handlers.FifoChannel(STREAM_FIFO), self._on_telemetry),
+            (keys.ALL_SESSION_EVENTS, zenoh.handlers.FifoChannel(STREAM_FIFO), self._on_event),
+        ]
+        self._threads = []
+        for key, channel, handler in streams:
+            subscriber = self.z.declare_subscriber(key, channel)
+            self._handles.append(subscriber)
+            thread = threading.Thread(target=self._drain, args=(subscriber, handler), name=f"bus {key}",
+                                      daemon=True)
+            thread.start()
+            self._threads.append(thread)
 
     def add_telemetry_sink(self, sink: Callable[[TelemetryBatch], None]) -> None:
         self._telemetry_sinks.append(sink)
@@ -98,7 +117,16 @@ class BusBridge:
     def close(self) -> None:
         for handle in self._handles:
             handle.undeclare()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
         self.z.close()
+
+    def _drain(self, subscriber, handler: Callable[[zenoh.Sample], None]) -> None:
+        for sample in subscriber:  # ends when the subscriber is undeclared
+            try:
+                handler(sample)
+            except Exception:  # a sink's bug must not stop the stream
+                log.exception("bus handler failed on %s", sample.key_expr)
 
     # --- callbacks ---------------------------------------------------------------------------------
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import asyncio
 import logging
+
+import zenoh
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
@@ -26,11 +28,13 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
         return
     hub = LiveHub()
     hub.bind(asyncio.get_running_loop())
-    # Embedded default: the backend listens and everyone connects to it. Behind a router (compose), the
-    # backend connects to the router like the other processes.
-    connect = "" if settings.zenoh_connect == settings.zenoh_listen else settings.zenoh_connect
-    mode = "router" if settings.zenoh_listen else settings.zenoh_mode
-    bridge = await asyncio.to_thread(BusBridge, settings.zenoh_listen, connect, mode)
+    # The backend is a client of the bus router (the launcher's `devices.protocol.router`, or a Zenoh
+    # router in a deployment); it does not route itself, so device ↔ runtime traffic never waits on it.
+    try:
+        bridge = await asyncio.to_thread(BusBridge, "", settings.zenoh_connect, "client")
+    except zenoh.ZError as exc:
+        raise RuntimeError(f"no Zenoh router answers at {settings.zenoh_connect}: start one "
+                           f"(`python -m devices.protocol.router`, or `make run`) — {exc}") from None
     recorder = Recorder(app.state.sessionmaker, fetch_spool=bridge.fetch_spool, on_session_ended=hub.publish_status)
     recorder.start()
     viewer = ViewerService(settings.viewer_port) if settings.viewer_enabled else None
@@ -42,7 +46,7 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     if viewer is not None:
         bridge.add_telemetry_sink(viewer.on_batch)
     app.state.bus, app.state.recorder, app.state.live, app.state.viewer = bridge, recorder, hub, viewer
-    log.info("bus listening on %s%s", settings.zenoh_listen,
+    log.info("bus connected to %s%s", settings.zenoh_connect,
              f", 3D viewer on 127.0.0.1:{viewer.port}" if viewer else "")
     try:
         yield

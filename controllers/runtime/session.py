@@ -27,6 +27,7 @@ from devices.protocol import (
 from devices.protocol.columns import MODE_CODES
 
 TELEMETRY_RATE_HZ = 50.0
+MODE_DWELL_S = 0.2  # a derived mode must hold this long before it is shown, recorded and announced
 
 
 @dataclass
@@ -59,7 +60,8 @@ class SessionLoop:
         self.batch_size = max(1, round(info.rate_hz / TELEMETRY_RATE_HZ))
         self.reference: ReferenceState | None = None
         self.activation = np.zeros(len(info.emg_channels))
-        self.mode = ""
+        self.mode = ""  # the assistance mode shown and recorded (debounced, see _follow_mode)
+        self._candidate, self._candidate_ticks = "", 0
         self.forced_mode = "auto"
         self.paused = False
         self._command_seq = 0
@@ -97,19 +99,34 @@ class SessionLoop:
             result.events.append(self.event("safety_stop", problem, {"row": _jsonable(outputs.row)}))
             return result
         result.command = self._command(state, setpoints)
-        if outputs.mode != self.mode:
-            if self.mode:
-                result.events.append(self.event("mode_changed", f"mode {self.mode} → {outputs.mode}",
-                                                {"from": self.mode, "to": outputs.mode}))
-            self.mode = outputs.mode
+        changed = self._follow_mode(outputs.mode)
+        if changed:
+            previous, self.mode = self.mode, outputs.mode
+            if previous:
+                result.events.append(self.event("mode_changed", f"mode {previous} → {self.mode}",
+                                                {"from": previous, "to": self.mode}))
         row = dict(outputs.row)
-        row["mode"] = float(MODE_CODES.get(outputs.mode, math.nan))
+        row["mode"] = float(MODE_CODES.get(self.mode, math.nan))
         self._times.append(state.t)
         for name, values in self._rows.items():
             values.append(float(row.get(name, math.nan)))
         if len(self._times) >= self.batch_size:
             result.batch = self.flush()
         return result
+
+    def _follow_mode(self, candidate: str) -> bool:
+        """True when ``candidate`` becomes the shown mode: at once when none is shown yet or the mode is
+        forced, otherwise once it has held for MODE_DWELL_S (TPI hovering at a threshold would flip it
+        every few milliseconds: noise for the clinician, a storm of events for the record)."""
+        if candidate == self.mode:
+            self._candidate, self._candidate_ticks = candidate, 0
+            return False
+        if not self.mode or self.forced_mode != "auto":
+            return True
+        if candidate != self._candidate:
+            self._candidate, self._candidate_ticks = candidate, 0
+        self._candidate_ticks += 1
+        return self._candidate_ticks * self.dt >= MODE_DWELL_S
 
     # --- therapist requests ------------------------------------------------------------------------
 

@@ -2,9 +2,10 @@
 
 Deadline k is ``start + k·period`` (an integer count times the period, so rounding never accumulates).
 A tick that starts later than ``late_threshold_s`` after its deadline is counted late; the next ticks then
-run back to back until the schedule is caught up (device time stays locked to wall time). Only when the
-loop is more than ``max_behind_s`` behind (the process was suspended, a debugger stopped it) does the
-clock re-anchor to now and count an ``overrun`` — device time then lags wall time by the skipped amount.
+run back to back until the schedule is caught up (device time stays locked to wall time). When the loop
+is more than ``max_behind_s`` behind (a scheduling stall, a suspended process) the clock re-anchors to now
+and counts an ``overrun`` — device time then lags wall time by the skipped amount. The device node keeps
+``max_behind_s`` well below its watchdog, so a catch-up burst never looks like a silent runtime.
 
 Lockstep (tests) needs no clock: call ``DeviceNode.advance(n)``.
 """

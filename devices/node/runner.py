@@ -25,7 +25,11 @@ def serve(node: DeviceNode, session: zenoh.Session, stop: threading.Event,
           duration_s: float | None = None) -> ClockStats:
     """Run ``node`` in real time on ``session`` until ``stop`` is set (or ``duration_s`` device seconds)."""
     transport = ZenohTransport(session, node)
-    clock = RealTimeClock(node.control_period)
+    # Catching up after a stall runs ticks back to back, when no runtime can answer them: a burst of
+    # watchdog_periods would trip the watchdog by itself. Beyond a quarter of it the clock re-anchors instead
+    # (device time then lags wall time by the stall; the clock counts an overrun).
+    clock = RealTimeClock(node.control_period,
+                          max_behind_s=max(1, node.watchdog_periods // 4) * node.control_period)
     max_ticks = None if duration_s is None else int(round(duration_s * node.rate_hz))
     try:
         gc.collect()

@@ -42,7 +42,7 @@ def browser() -> Iterator:
 
 @pytest.fixture
 def page(browser, tmp_path: Path, request: pytest.FixtureRequest):
-    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    context = browser.new_context(viewport={"width": 1200, "height": 850})
     page = context.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda exc: errors.append(str(exc)))
