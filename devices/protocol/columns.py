@@ -26,7 +26,8 @@ TPI_COLUMNS: tuple[Column, ...] = (
     Column("stiffness_setpoint", "N·m/rad", "commanded stiffness K^TPI after ramping"),
     Column("K_d", "N·m/rad", "reference stiffness from the healthy arm's sEMG"),
     Column("tpi", "1", "task performance index, 0…1"),
-    Column("mode", "code", "assistance mode: 0 patient_in_charge, 1 cooperation, 2 robot_in_charge"),
+    Column("mode", "code", "assistance mode (from TPI, held ≥ 0.2 s): 0 patient_in_charge, 1 cooperation, "
+                           "2 robot_in_charge"),
     Column("tau_h", "N·m", "sensorless estimate of the patient's torque τ̂_h"),
     Column("motor_torque", "N·m", "commanded main motor torque τ_1"),
     Column("interaction", "N·m", "measured spring torque K(θ_1 − θ_j)"),
