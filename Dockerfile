@@ -15,7 +15,8 @@ COPY controllers/ controllers/
 COPY devices/ devices/
 COPY migrations/ migrations/
 COPY alembic.ini ./
-RUN pip install --no-cache-dir .
+# editable: alembic.ini and migrations/ are found next to the packages, as in a checkout
+RUN pip install --no-cache-dir -e .
 COPY --from=frontend /src/frontend/dist /app/frontend/dist
 ENV REHAB_DATA_DIR=/data REHAB_FRONTEND_DIST=/app/frontend/dist PYTHONUNBUFFERED=1
 VOLUME /data
