@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import contextlib
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, WebSocket, status
 from fastapi.exceptions import RequestValidationError
@@ -17,6 +17,7 @@ from backend.live.tasks import until_first_returns
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
     EventPublic,
+    ModeChange,
     SessionCreate,
     SessionList,
     SessionPublic,
@@ -25,6 +26,7 @@ from backend.sessions.schemas import (
 )
 from backend.sessions.service import SessionError
 from backend.viewer.routes import create_ticket, viewer_url
+from devices.protocol import RuntimeRequest
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 # clinicians manage sessions, therapists run them (docs/architecture.md; the full matrix comes with roles)
@@ -78,6 +80,54 @@ async def stop_session(session_id: int, request: Request, db: DbSession, user: S
     except SessionError as exc:
         _raise(exc)
     return service.public(session)
+
+
+async def _control(session_id: int, request: Request, db, user: User, settings, runtime_request) -> SessionPublic:
+    session = _get(db, session_id)
+    try:
+        session = await service.control(db, request.app.state.bus, user, session, runtime_request,
+                                        settings.runtime_timeout_s)
+    except SessionError as exc:
+        _raise(exc)
+    return service.public(session)
+
+
+@router.post("/{session_id}/pause", response_model=SessionPublic)
+async def pause_session(session_id: int, request: Request, db: DbSession, user: SessionRunner,
+                        settings: SettingsDep) -> SessionPublic:
+    return await _control(session_id, request, db, user, settings,
+                          RuntimeRequest(op="pause", session_id=str(session_id), reason=f"paused by {user.username}"))
+
+
+@router.post("/{session_id}/resume", response_model=SessionPublic)
+async def resume_session(session_id: int, request: Request, db: DbSession, user: SessionRunner,
+                         settings: SettingsDep) -> SessionPublic:
+    return await _control(session_id, request, db, user, settings,
+                          RuntimeRequest(op="resume", session_id=str(session_id)))
+
+
+@router.put("/{session_id}/mode", response_model=SessionPublic)
+async def set_mode(session_id: int, body: ModeChange, request: Request, db: DbSession, user: SessionRunner,
+                   settings: SettingsDep) -> SessionPublic:
+    """Force an assistance mode, or give it back to the law with ``auto``; stiffness is ramped, never stepped."""
+    return await _control(session_id, request, db, user, settings,
+                          RuntimeRequest(op="set_mode", session_id=str(session_id), mode=body.mode))
+
+
+@router.patch("/{session_id}/params", response_model=SessionPublic)
+async def change_params(session_id: int, body: dict[str, Any], request: Request, db: DbSession,
+                        user: SessionRunner, settings: SettingsDep) -> SessionPublic:
+    """Change parameters of the running law (validated here against the schema and again by the runtime)."""
+    return await _control(session_id, request, db, user, settings,
+                          RuntimeRequest(op="set_params", session_id=str(session_id), params=body))
+
+
+@router.post("/{session_id}/estop", response_model=SessionPublic)
+async def estop(session_id: int, request: Request, db: DbSession, user: CurrentUser,
+                settings: SettingsDep) -> SessionPublic:
+    """E-stop: anyone signed in may press it; the runtime latches the device's stop before anything else."""
+    return await _control(session_id, request, db, user, settings,
+                          RuntimeRequest(op="estop", session_id=str(session_id), reason=f"E-stop by {user.username}"))
 
 
 @router.get("/{session_id}/telemetry", response_model=Telemetry)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -13,6 +13,10 @@ class SessionCreate(BaseModel):
     device_id: str = Field(min_length=1, max_length=64)
     controller: str = Field(min_length=1, max_length=64)
     params: dict[str, Any] = Field(default_factory=dict)
+
+
+class ModeChange(BaseModel):
+    mode: Literal["auto", "patient_in_charge", "cooperation", "robot_in_charge"]
 
 
 class SessionPublic(BaseModel):

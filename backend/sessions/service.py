@@ -151,3 +151,38 @@ def list_sessions(db: Session, patient_id: int | None, status: str | None, offse
     total = db.scalar(select(func.count()).select_from(query.subquery())) or 0
     rows = db.scalars(query.order_by(TherapySession.id.desc()).offset(offset).limit(limit)).all()
     return list(rows), total
+
+
+async def control(db: Session, bridge: BusBridge, user: User, session: TherapySession, request: RuntimeRequest,
+                  timeout: float) -> TherapySession:
+    """Forward a therapist's request (pause, resume, set_mode, set_params, estop) to the session's runtime.
+
+    The runtime answers with its ack once the change is in its loop (or refuses); the record follows it.
+    """
+    if session.status not in ("running", "paused"):
+        raise SessionError(409, f"Session {session.id} is not running (it is {session.status})")
+    if request.op == "set_params":
+        validate_params(session.controller, {**session.params, **request.params})
+    reply = await ask_runtime(bridge, session.device_id, request, timeout)
+    if not reply.ok:
+        raise _refusal(reply)
+    db.refresh(session)
+    before: dict[str, Any] = {"status": session.status}
+    after: dict[str, Any] = {}
+    if request.op == "pause":
+        session.status = "paused"
+    elif request.op == "resume":
+        session.status = "running"
+    elif request.op == "set_params":
+        before = {name: session.params.get(name) for name in request.params}
+        session.params = {**session.params, **request.params}  # a new dict: JSON columns track assignment
+        after = dict(request.params)
+    elif request.op == "set_mode":
+        before, after = {"forced_mode": None}, {"forced_mode": request.mode}
+    elif request.op == "estop":
+        session.status, session.stopped_at = "faulted", utcnow()
+        session.fault_reason = f"E-stop by {user.username}"
+    after = after or {"status": session.status}
+    record(db, user, f"session.{request.op}", "session", session.id, before, after)
+    db.commit()
+    return session

@@ -222,7 +222,10 @@ class DeviceNode:
         with self._lock:
             command, self._pending = self._pending, None
             if self._status == "active":
-                if command is not None and (self._accept_any or command.seq > self._last_seq):
+                if command is not None and command.protective_stop:  # a stop request is never stale
+                    self.stats["applied"] += 1
+                    self._set_status_locked("protective_stop", f"command {command.seq} requested a protective stop")
+                elif command is not None and (self._accept_any or command.seq > self._last_seq):
                     self._accept_locked(command)
                 else:
                     if command is not None:

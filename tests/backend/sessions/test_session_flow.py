@@ -136,3 +136,39 @@ def test_killing_the_runtime_leaves_the_device_in_protective_stop_and_the_data_i
                                                       "controller": "tpi", "params": {}})
         assert again.status_code == 201, again.text
         assert client.post(f"/api/v1/sessions/{again.json()['id']}/stop").status_code == 200
+
+
+def test_a_therapist_steers_the_running_session(stack: Stack):
+    with stack.client("therapist") as client:
+        response = client.post("/api/v1/sessions", json={"patient_id": _patient_id(client), "device_id": "pvsed-1",
+                                                         "controller": "tpi", "params": {}})
+        assert response.status_code == 201, response.text
+        sid = response.json()["id"]
+        base = f"/api/v1/sessions/{sid}"
+        _wait(lambda: client.get(base).json()["sample_count"] > 200, 10, "recording")
+
+        forced = client.put(f"{base}/mode", json={"mode": "robot_in_charge"})
+        assert forced.status_code == 200, forced.text
+        time.sleep(1.5)  # the stiffness ramps at 200 N·m/rad/s towards 119.49
+        stiffness = [v for v in client.get(f"{base}/telemetry", params={"start": 0, "max_points": 200_000})
+                     .json()["series"]["stiffness_setpoint"][-100:] if v is not None]
+        assert min(stiffness) > 100, "forced robot-in-charge did not stiffen the joint"
+        assert client.put(f"{base}/mode", json={"mode": "sideways"}).status_code == 422
+
+        refused = client.patch(f"{base}/params", json={"R_a_deg": 500})
+        assert refused.status_code == 422 and "R_a_deg = 500 is above its maximum 30" in refused.json()["detail"]
+        changed = client.patch(f"{base}/params", json={"R_a_deg": 6.0})
+        assert changed.status_code == 200 and changed.json()["params"]["R_a_deg"] == 6.0
+
+        assert client.post(f"{base}/pause").json()["status"] == "paused"
+        assert client.post(f"{base}/resume").json()["status"] == "running"
+
+        stopped = client.post(f"{base}/estop")
+        assert stopped.status_code == 200 and stopped.json()["status"] == "faulted"
+        _wait(lambda: next(d for d in client.get("/api/v1/devices").json()
+                           if d["device_id"] == "pvsed-1")["status"] == "estop", 5, "the device's E-stop")
+        assert client.post(f"{base}/pause").status_code == 409
+        kinds = [e["kind"] for e in client.get(f"{base}/events").json()]
+        for kind in ("forced_mode", "params_changed", "paused", "resumed", "estop", "faulted"):
+            assert kind in kinds, f"no {kind} event in {kinds}"
+        assert client.post("/api/v1/devices/pvsed-1/reset").status_code == 200
