@@ -84,8 +84,9 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         telemetry = client.get(f"/api/v1/sessions/{session['id']}/telemetry", params={"max_points": 200_000}).json()
         assert len(telemetry["t"]) == recorded["sample_count"] > 1000
         assert all(b > a for a, b in zip(telemetry["t"], telemetry["t"][1:])), "samples out of order or twice"
-        kinds = [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events").json()]
-        assert kinds[0] == "started" and kinds[-1] == "stopped"
+        kinds = _wait(lambda: (k := [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events")
+                                     .json()])[-1:] == ["stopped"] and k, 5, "the recorded stop")
+        assert kinds[0] == "started"
         listed = client.get("/api/v1/sessions", params={"patient_id": session["patient_id"]}).json()
         assert session["id"] in [s["id"] for s in listed["items"]]
         # the stiffness stays in the device's range and K_d is the healthy arm's, not a constant
@@ -168,7 +169,8 @@ def test_a_therapist_steers_the_running_session(stack: Stack):
         _wait(lambda: next(d for d in client.get("/api/v1/devices").json()
                            if d["device_id"] == "pvsed-1")["status"] == "estop", 5, "the device's E-stop")
         assert client.post(f"{base}/pause").status_code == 409
-        kinds = [e["kind"] for e in client.get(f"{base}/events").json()]
+        kinds = _wait(lambda: (k := [e["kind"] for e in client.get(f"{base}/events").json()])[-1:] == ["faulted"]
+                      and k, 5, "the recorded end of the session")
         for kind in ("forced_mode", "params_changed", "paused", "resumed", "estop", "faulted"):
             assert kind in kinds, f"no {kind} event in {kinds}"
         assert client.post("/api/v1/devices/pvsed-1/reset").status_code == 200
