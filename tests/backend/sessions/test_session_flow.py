@@ -79,14 +79,14 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         stopped = client.post(f"/api/v1/sessions/{session['id']}/stop")
         assert stopped.status_code == 200, stopped.text
         assert stopped.json()["status"] == "stopped"
-        recorded = _wait(lambda: client.get(f"/api/v1/sessions/{session['id']}").json()["sample_count"] > 0
-                         and client.get(f"/api/v1/sessions/{session['id']}").json(), 10, "the recording")
+        # the recorder stores the stop event after the session's last batches: once it is in, all of them are
+        kinds = _wait(lambda: (k := [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events")
+                                     .json()])[-1:] == ["stopped"] and k, 10, "the recorded stop")
+        assert kinds[0] == "started"
+        recorded = client.get(f"/api/v1/sessions/{session['id']}").json()
         telemetry = client.get(f"/api/v1/sessions/{session['id']}/telemetry", params={"max_points": 200_000}).json()
         assert len(telemetry["t"]) == recorded["sample_count"] > 1000
         assert all(b > a for a, b in zip(telemetry["t"], telemetry["t"][1:])), "samples out of order or twice"
-        kinds = _wait(lambda: (k := [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events")
-                                     .json()])[-1:] == ["stopped"] and k, 5, "the recorded stop")
-        assert kinds[0] == "started"
         listed = client.get("/api/v1/sessions", params={"patient_id": session["patient_id"]}).json()
         assert session["id"] in [s["id"] for s in listed["items"]]
         # the stiffness stays in the device's range and K_d is the healthy arm's, not a constant
