@@ -223,11 +223,11 @@ class Recorder:
             return
         with self.sessions() as db:
             stored = _stored_seqs(db, pk)
-        missing = [seq for seq in range(last_seq + 1) if seq not in stored]
+        missing = {seq for seq in range(last_seq + 1) if seq not in stored}
         if not missing:
             return
         log.info("session %s: %d batches missing, fetching from the runtime's spool", pk, len(missing))
-        from_seq = missing[0]
+        from_seq = min(missing)
         while from_seq <= last_seq:
             reply = self.fetch_spool(str(pk), from_seq)
             if reply is None or not reply.batches:
@@ -235,7 +235,7 @@ class Recorder:
                 return
             pending = self.pending.setdefault(pk, _Pending())
             pending.stored = None
-            pending.batches = [b for b in reply.batches if b.seq in set(missing)]
+            pending.batches = [b for b in reply.batches if b.seq in missing]
             self._write(pk, pending)
             from_seq = reply.batches[-1].seq + 1
 

@@ -13,7 +13,6 @@ import queue
 import threading
 import time
 from pathlib import Path
-from typing import Any
 
 import zenoh
 
@@ -333,6 +332,3 @@ class RuntimeNode:
             device_status=self.device_status, device_online=self.device_online,
             telemetry_seq=loop.telemetry_seq if loop else -1, fault=self.fault,
         )
-
-    def stats(self) -> dict[str, Any]:
-        return {"drops": self.drops.snapshot()}

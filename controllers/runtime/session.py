@@ -89,16 +89,16 @@ class SessionLoop:
         if self.reference is None:
             return result  # nothing to follow yet; the device stays compliant until the first reference
         if self.paused:
-            result.command = self._command(state, self.binding.hold_command(self.params, state))
+            result.command = self._command_from(state.seq, self.binding.hold_command(self.params, state), stop=False)
             return result
         outputs, self.state = self.binding.step(self.params, self.state, state, self.reference, self.activation, self.dt)
         setpoints, problem = self.supervisor.check(outputs.setpoints, outputs.row, state)
         if problem:
             result.fault = problem
-            result.command = self._command(state, self.binding.hold_command(self.params, state), stop=True)
+            result.command = self._command_from(state.seq, self.binding.hold_command(self.params, state), stop=True)
             result.events.append(self.event("safety_stop", problem, {"row": _jsonable(outputs.row)}))
             return result
-        result.command = self._command(state, setpoints)
+        result.command = self._command_from(state.seq, setpoints, stop=False)
         changed = self._follow_mode(outputs.mode)
         if changed:
             previous, self.mode = self.mode, outputs.mode
@@ -171,9 +171,6 @@ class SessionLoop:
     def stop_command(self, state_seq: int) -> Command:
         """The last command of a session: compliant, and ask the device for its protective stop."""
         return self._command_from(state_seq, self.binding.compliant_setpoints(self.info), stop=False)
-
-    def _command(self, state: DeviceState, setpoints: dict[str, list[float]], stop: bool = False) -> Command:
-        return self._command_from(state.seq, setpoints, stop)
 
     def _command_from(self, state_seq: int, setpoints: dict[str, list[float]], stop: bool) -> Command:
         command = Command(device_id=self.info.device_id, seq=self._command_seq, state_seq=state_seq,
