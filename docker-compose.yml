@@ -42,7 +42,7 @@ services:
 
   sim-pvsed-1:
     build: .
-    command: ["python", "-m", "devices.sim", "--device", "pvsed-1", "--kind", "pvsed", "--patient", "moderate"]
+    command: ["python", "-m", "devices.sim", "pvsed", "--id", "pvsed-1", "--patient", "moderate"]
     environment: *rehab-env
     depends_on: [zenoh]
 

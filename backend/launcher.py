@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from backend.settings import Settings
+from devices.sim.kinds import kind_for_device
 
 STOP_GRACE_S = 5.0
 MAX_BACKOFF_S = 10.0
@@ -82,9 +83,10 @@ def children_for(settings: Settings) -> list[Child]:
                 Child("backend", [py, "-m", "uvicorn", "--factory", "backend.app:create_app", "--host",
                                   settings.http_host, "--port", str(settings.http_port), "--log-level", "warning"],
                       logs / "backend.log")]
-    for device_id in [d.strip() for d in settings.device_ids.split(",") if d.strip()]:
-        children.append(Child(f"sim-{device_id}", [py, "-m", "devices.sim", "--device", device_id, "--kind",
-                                                   "pvsed", "--patient", settings.sim_patient], logs / f"sim-{device_id}.log",
+    for entry in [d.strip() for d in settings.device_ids.split(",") if d.strip()]:
+        device_id, kind = kind_for_device(entry)
+        children.append(Child(f"sim-{device_id}", [py, "-m", "devices.sim", kind, "--id", device_id,
+                                                   "--patient", settings.sim_patient], logs / f"sim-{device_id}.log",
                               realtime=True))
         children.append(Child(f"runtime-{device_id}", [py, "-m", "controllers.runtime", "--device", device_id],
                               logs / f"runtime-{device_id}.log", realtime=True))

@@ -68,3 +68,8 @@ class MockDevice(DeviceModel):
         return Measurement(q=list(self.q), qd=list(self.qd), motor_q=list(self.q), motor_qd=list(self.qd),
                            stiffness=list(self.stiffness), stiffness_actuator=list(self.stiffness),
                            interaction=list(self.torque))
+
+
+def build(options) -> MockDevice:
+    """Factory for ``python -m devices.sim mock`` (``devices.sim.kinds``); ``device_params`` may set ``dof``."""
+    return MockDevice(dof=int(options.device_params.get("dof", 1)))

@@ -83,6 +83,11 @@ class DeviceModel(ABC):
     def measure(self) -> Measurement:
         """The sensors now (at the node's current device time)."""
 
+    def on_activate(self) -> None:
+        """The device has just become active (a session starts): called in the tick thread before the next
+        physics tick. Simulators restart their virtual patient's task and fatigue here, so that session
+        time 0 is the activation, whenever the process started."""
+
     def reference(self) -> tuple[list[float], list[float]] | None:
         """The healthy arm's sensors (q rad, qd rad/s) for bilateral training, or None."""
         return None

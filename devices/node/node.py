@@ -117,6 +117,7 @@ class DeviceNode:
         self._tick = 0  # physics ticks since start
         self._seq = 0  # state seq
         self._emg_seq = 0
+        self._activated = False  # set by `activate`, consumed by the next tick (model.on_activate)
 
     # --- public read-only view ------------------------------------------------------------------------
 
@@ -181,6 +182,7 @@ class DeviceNode:
                     self._accept_any = True
                     self._held = None
                     self._actuation = self._safe
+                    self._activated = True
                 elif op == "estop":
                     self._set_status_locked("estop", f"estop: {reason or 'requested'}")
                 elif op == "protective_stop" and step.status == "protective_stop" and before != "protective_stop":
@@ -270,6 +272,9 @@ class DeviceNode:
                                                               q=reference[0], qd=reference[1]))
         self._seq += 1
 
+        if self._activated:
+            self._activated = False
+            self.model.on_activate()
         for _ in range(self.decimation):
             self.model.step(self._actuation if self._status == "active" else self._safe, self.dt)
             self._tick += 1

@@ -1,43 +1,30 @@
 """``python -m devices.sim``: run a simulated device node on the bus.
 
-    python -m devices.sim --device pvsed-1 --kind pvsed --patient moderate [--load-kg 0]
-        [--connect tcp/127.0.0.1:7447] [--listen ENDPOINTS] [--mode peer|client] [--seed N]
-        [--rate-hz 500] [--physics-rate-hz 1000] [--watchdog-periods 20] [--imu-rate-hz 200]
-        [--hum-mv 0] [--mains-hz 50] [--duration-s S] [--log-level INFO]
+    python -m devices.sim KIND --id ID [--patient P] [--schedule S] [--rate HZ] [--physics-rate HZ]
+        [--seed N] [--load-kg KG] [--set NAME=VALUE ...] [--device-set NAME=VALUE ...]
+        [--hum-mv 0] [--mains-hz 50] [--watchdog-periods 20] [--duration-s S]
+        [--connect tcp/127.0.0.1:7447] [--listen ENDPOINTS] [--mode peer|client] [--log-level INFO]
 
-Defaults come from ``backend.settings.Settings()`` (REHAB_ZENOH_CONNECT, REHAB_ZENOH_MODE, first of
-REHAB_DEVICE_IDS). Logs to stderr: one line on start, one per status change, one on exit (clock and
-command statistics). SIGTERM / SIGINT end the loop, undeclare, close the session and exit 0.
+KIND is one of ``devices.sim.kinds.KINDS`` (pvsed, end_effector, cable_arm, mock). ``--set`` overrides a
+field of the virtual patient's affected arm (e.g. ``--set delay_s=0.3``), ``--device-set`` a kind-specific
+option (e.g. ``--device-set imu_rate_hz=100``). Endpoints and mode default to ``backend.settings.Settings()``
+(REHAB_ZENOH_CONNECT, REHAB_ZENOH_MODE). Logs to stderr: one line on start, one per status change, one on
+exit (clock and command statistics). SIGTERM / SIGINT end the loop, undeclare, close the session, exit 0.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import logging
 import signal
 import sys
 import threading
 
-from devices.node.mock import MockDevice
-from devices.node.model import DeviceModel
 from devices.node.node import DeviceNode
+from devices.sim.kinds import KINDS, SimOptions, build_model, kind
 
 log = logging.getLogger("devices.sim")
-
-KINDS = ("pvsed", "mock")
-
-
-def build_model(kind: str, patient: str = "moderate", load_kg: float = 0.0, seed: int | None = 0,
-                imu_rate_hz: float = 200.0, hum_mv: float = 0.0, mains_hz: float = 50.0) -> DeviceModel:
-    """The device model of ``kind`` ("pvsed" or "mock")."""
-    if kind == "pvsed":
-        from devices.sim.pvsed.device import PvsedDevice
-
-        return PvsedDevice.from_profile(patient, load_kg, seed=seed, imu_rate_hz=imu_rate_hz, hum_mV=hum_mv,
-                                        mains_hz=mains_hz)
-    if kind == "mock":
-        return MockDevice()
-    raise ValueError(f"unknown device kind {kind!r}; choose one of {', '.join(KINDS)}")
 
 
 def _open_until_stopped(opener, stop: threading.Event):
@@ -65,30 +52,52 @@ def _open_until_stopped(opener, stop: threading.Event):
     return session
 
 
+def _assignment(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` → (name, value); the value is a Python literal (number, tuple …) or else a string."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    try:
+        parsed: object = ast.literal_eval(value.strip())
+    except (ValueError, SyntaxError):
+        parsed = value.strip()
+    return name.strip(), parsed
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     from backend.settings import Settings
-    from devices.sim.pvsed.profiles import PROFILES
+    from devices.sim.patient.profiles import PROFILES, SCHEDULES
 
     settings = Settings()
-    default_device = next((d.strip() for d in settings.device_ids.split(",") if d.strip()), "pvsed-1")
     parser = argparse.ArgumentParser(prog="python -m devices.sim", description="Run a simulated device node.")
-    parser.add_argument("--device", default=default_device, help="device id (default: first of REHAB_DEVICE_IDS)")
-    parser.add_argument("--kind", default="pvsed", choices=KINDS)
-    parser.add_argument("--patient", default="moderate", choices=sorted(PROFILES), help="virtual patient profile")
-    parser.add_argument("--load-kg", type=float, default=0.0, help="dumbbell in the healthy hand (kg)")
+    parser.add_argument("kind", choices=list(KINDS), help="; ".join(f"{k}: {v.summary}" for k, v in KINDS.items()))
+    parser.add_argument("--id", required=True, help="device id on the bus, e.g. pvsed-1")
+    parser.add_argument("--patient", default=settings.sim_patient, choices=list(PROFILES),
+                        help="virtual patient profile (default REHAB_SIM_PATIENT)")
+    parser.add_argument("--schedule", default="active", choices=list(SCHEDULES), help="behaviour schedule")
+    parser.add_argument("--load-kg", type=float, default=0.0, help="load in the healthy hand (kg)")
+    parser.add_argument("--set", dest="patient_params", type=_assignment, action="append", default=[],
+                        metavar="NAME=VALUE", help="override a virtual-patient parameter")
+    parser.add_argument("--device-set", dest="device_params", type=_assignment, action="append", default=[],
+                        metavar="NAME=VALUE", help="override a kind-specific device option")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rate", type=float, default=None, help="control / state rate, Hz (kind default)")
+    parser.add_argument("--physics-rate", type=float, default=None, help="physics rate, Hz (kind default)")
+    parser.add_argument("--watchdog-periods", type=int, default=20)
+    parser.add_argument("--hum-mv", type=float, default=0.0, help="mains hum amplitude on the sEMG (mV)")
+    parser.add_argument("--mains-hz", type=float, default=50.0)
     parser.add_argument("--connect", default=settings.zenoh_connect, help="Zenoh endpoints to connect to")
     parser.add_argument("--listen", default="", help="Zenoh endpoints to listen on (default none)")
     parser.add_argument("--mode", default=settings.zenoh_mode, choices=("peer", "client"))
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--rate-hz", type=float, default=500.0, help="control / state rate")
-    parser.add_argument("--physics-rate-hz", type=float, default=1000.0)
-    parser.add_argument("--watchdog-periods", type=int, default=20)
-    parser.add_argument("--imu-rate-hz", type=float, default=200.0)
-    parser.add_argument("--hum-mv", type=float, default=0.0, help="mains hum amplitude on the sEMG (mV)")
-    parser.add_argument("--mains-hz", type=float, default=50.0)
     parser.add_argument("--duration-s", type=float, default=None, help="stop after this many seconds")
     parser.add_argument("--log-level", default="INFO")
     return parser.parse_args(argv)
+
+
+def options_from(args: argparse.Namespace) -> SimOptions:
+    return SimOptions(patient=args.patient, schedule=args.schedule, load_kg=args.load_kg, seed=args.seed,
+                      hum_mV=args.hum_mv, mains_hz=args.mains_hz, patient_params=dict(args.patient_params),
+                      device_params=dict(args.device_params))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,18 +112,23 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
 
-    model = build_model(args.kind, args.patient, args.load_kg, args.seed, args.imu_rate_hz, args.hum_mv,
-                        args.mains_hz)
-    node = DeviceNode(model, args.device, rate_hz=args.rate_hz, physics_rate_hz=args.physics_rate_hz,
-                      watchdog_periods=args.watchdog_periods)
+    spec = kind(args.kind)
+    try:
+        model = build_model(args.kind, options_from(args))
+        node = DeviceNode(model, args.id, rate_hz=args.rate or spec.rate_hz,
+                          physics_rate_hz=args.physics_rate or spec.physics_rate_hz,
+                          watchdog_periods=args.watchdog_periods)
+    except ValueError as exc:  # a bad option: say which, exit 2 like argparse
+        log.error("cannot start %s device %s: %s", args.kind, args.id, exc)
+        return 2
     node.listeners.append(lambda old, new, reason: log.info(
         "device %s status %s -> %s%s", node.device_id, old, new, f" ({reason})" if reason else ""))
 
     from devices.node.runner import serve
     from devices.protocol.bus import open_session
 
-    patient = (f" patient={args.patient} impairment={node.info.extra.get('impairment')} load={args.load_kg:g} kg"
-               if args.kind == "pvsed" else "")
+    patient = (f" patient={args.patient} schedule={args.schedule} impairment={node.info.extra.get('impairment')}"
+               f" load={args.load_kg:g} kg seed={args.seed}" if args.kind != "mock" else "")
     log.info("device %s started: kind=%s%s; rates control=%g Hz physics=%g Hz emg=%g Hz watchdog=%d periods; "
              "zenoh mode=%s connect=%s listen=%s", node.device_id, args.kind, patient, node.rate_hz,
              node.physics_rate_hz, node.info.emg_rate_hz, node.watchdog_periods, args.mode, args.connect or "-",

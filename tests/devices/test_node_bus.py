@@ -69,7 +69,7 @@ def start_device(tmp_path):
         port = free_port()
         session = open_session("peer", listen=f"tcp/127.0.0.1:{port}")
         log = tmp_path / f"{device_id}.log"
-        cmd = [sys.executable, "-m", "devices.sim", "--device", device_id, "--kind", kind,
+        cmd = [sys.executable, "-m", "devices.sim", kind, "--id", device_id,
                "--connect", f"tcp/127.0.0.1:{port}", "--mode", "peer", "--seed", "1", *extra]
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=log.open("w"))
@@ -221,7 +221,7 @@ def test_mock_device_over_the_bus_garbage_lifecycle_and_clean_shutdown(start_dev
 def test_sigint_while_a_client_still_waits_for_its_router_exits_0(tmp_path):
     port = free_port()  # nobody listens there
     log = tmp_path / "waiting.log"
-    proc = subprocess.Popen([sys.executable, "-m", "devices.sim", "--device", "waiting-1", "--kind", "mock",
+    proc = subprocess.Popen([sys.executable, "-m", "devices.sim", "mock", "--id", "waiting-1",
                              "--mode", "client", "--connect", f"tcp/127.0.0.1:{port}"], cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=log.open("w"))
     try:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from devices.sim.pvsed import emg
+from devices.sim.patient import emg
 from devices.sim.pvsed.patient import CurlTask, HealthyArm, Subject, healthy_activation
 
 FS = 1000.0

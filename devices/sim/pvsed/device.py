@@ -13,11 +13,11 @@ import math
 import numpy as np
 
 from devices.node.model import Actuation, DeviceModel, Measurement, ModelDescription
-from devices.sim.pvsed import emg
+from devices.sim.patient import emg
 from devices.sim.pvsed import plant as pl
 from devices.sim.pvsed.patient import healthy_activation
 from devices.sim.pvsed.sim import Actuation as SimActuation
-from devices.sim.pvsed.sim import SimParams, initial_state, make_params, observe, sim_step
+from devices.sim.pvsed.sim import SimParams, initial_state, make_params, observe, sim_step, start_session
 
 VELOCITY_MAX = 2.0 * math.pi  # rad/s: over-speed trip of the node while active (curls peak at ≈ 1.1 rad/s)
 
@@ -76,6 +76,10 @@ class PvsedDevice(DeviceModel):
                                    actuation.stiffness[0] if actuation.stiffness else pl.STIFFNESS_MIN)
         self.outputs, self.state = sim_step(self.params, self.state, command, dt, self.rng)
 
+    def on_activate(self) -> None:
+        self.state = start_session(self.params, self.state)
+        self.outputs = observe(self.params, self.state)
+
     def measure(self) -> Measurement:
         o = self.outputs
         return Measurement(q=[o.q], qd=[o.qd], motor_q=[o.motor_q], motor_qd=[o.motor_qd], stiffness=[o.stiffness],
@@ -98,3 +102,19 @@ class PvsedDevice(DeviceModel):
         samples, self.emg_state = emg.step(self.params.emg, self.emg_state, activation, self.emg_rng)
         self._emg_emitted += n
         return [((start + i * block) / rate, samples[i * block:(i + 1) * block].T) for i in range(n_blocks)]
+
+
+def build(options) -> PvsedDevice:
+    """Factory for ``python -m devices.sim pvsed`` (``devices.sim.kinds.SimOptions``).
+
+    ``patient_params`` set :class:`devices.sim.pvsed.patient.AffectedArm` fields; ``device_params`` may
+    set ``imu_rate_hz`` (200 Hz).
+    """
+    unknown = set(options.device_params) - {"imu_rate_hz"}
+    if unknown:
+        raise ValueError(f"unknown pvsed device parameter(s) {', '.join(sorted(unknown))}; known: imu_rate_hz")
+    params = make_params(options.patient, options.load_kg,
+                         imu_rate_hz=float(options.device_params.get("imu_rate_hz", 200.0)),
+                         emg=emg.EmgParams(hum_mV=options.hum_mV, mains_hz=options.mains_hz),
+                         schedule=options.schedule, **options.patient_params)
+    return PvsedDevice(params, options.seed)

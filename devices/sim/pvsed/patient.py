@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from devices.sim.patient.profiles import Impairment, fatigue_step, participation, spastic_torque, tremor_torque
 from devices.sim.pvsed.plant import G, PvsedParams
 
 # --- anthropometrics ------------------------------------------------------------------------------------
@@ -170,40 +171,20 @@ def healthy_activation(subject: Subject, arm: HealthyArm, task: CurlTask, t) -> 
 
 
 @dataclass(frozen=True)
-class AffectedArm:
-    """Impairment model of the paretic arm (see the module docstring for the equations).
+class AffectedArm(Impairment):
+    """The paretic elbow: the shared impairment fields (``devices.sim.patient.profiles.Impairment``) plus
 
-    impairment: 0 (healthy) … 1 (no voluntary torque); strength = 1 − impairment.
-    delay_s: lag of the intended motion behind the healthy arm.
     kp, kd: voluntary correction gains at full strength, 20 N·m/rad and 3 N·m·s/rad (with J_j = 0.53:
         ≈ 1 Hz, well damped — a deliberately modest human "servo").
     tau_flex_max / tau_ext_max: saturation of the voluntary drive (healthy maxima, N·m).
-    tremor_amplitude (N·m) at tremor_frequency_hz (4–6 Hz typical).
-    spasticity (N·m·s/rad) beyond spasticity_threshold (rad/s) of extension speed.
-    fatigue_rate (1/s at 100 % effort), recovery_rate (1/s), fatigue_floor: F never drops below it.
     schedule: ((t_start_s, participation), …) sorted by time; participation 0 = passive/slacking, 1 = active.
     """
 
-    impairment: float = 0.5
-    delay_s: float = 0.2
     kp: float = 20.0
     kd: float = 3.0
     tau_flex_max: float = 60.0
     tau_ext_max: float = 40.0
-    tremor_amplitude: float = 0.0
-    tremor_frequency_hz: float = 5.0
-    spasticity: float = 0.0
-    spasticity_threshold: float = 0.2
-    fatigue_rate: float = 0.0
-    recovery_rate: float = 1.0 / 600.0
-    fatigue_floor: float = 0.3
     schedule: tuple[tuple[float, float], ...] = ((0.0, 1.0),)
-
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.impairment <= 1.0:
-            raise ValueError(f"impairment {self.impairment} is not in [0, 1]")
-        if self.delay_s < 0:
-            raise ValueError("delay_s must be ≥ 0")
 
 
 @dataclass(frozen=True)
@@ -226,16 +207,6 @@ def affected_initial_state(params: PatientParams, rng: np.random.Generator) -> A
     return AffectedState(fatigue=1.0, tremor_phase=float(rng.uniform(0.0, 2.0 * math.pi)))
 
 
-def participation(arm: AffectedArm, t: float) -> float:
-    value = 1.0
-    for start, p in arm.schedule:
-        if t >= start:
-            value = p
-        else:
-            break
-    return value
-
-
 @dataclass(frozen=True)
 class AffectedOutputs:
     """human_torque τ_h (N·m), its voluntary part, the intended angle θ_int (rad), the effort (0…1)."""
@@ -247,20 +218,22 @@ class AffectedOutputs:
 
 
 def affected_step(params: PatientParams, state: AffectedState, t: float, theta_j: float, omega_j: float,
-                  dt: float) -> tuple[AffectedOutputs, AffectedState]:
-    """The affected arm's torque at time t given the link's angle/velocity; fatigue advanced by dt."""
+                  dt: float, session_time: float | None = None) -> tuple[AffectedOutputs, AffectedState]:
+    """The affected arm's torque at time t given the link's angle/velocity; fatigue advanced by dt.
+
+    t: device time (s), the clock of the task; session_time: time since the session started (s), the clock
+    of the behaviour schedule (default t)."""
     arm, subject = params.affected, params.subject
     th_i, w_i, a_i = curl_reference_scalar(params.task, t - arm.delay_s)
     drive = (subject.forearm_inertia * a_i + subject.forearm_gravity * math.sin(theta_j)
              + arm.kp * (th_i - theta_j) + arm.kd * (w_i - omega_j))
     drive = min(max(drive, -arm.tau_ext_max), arm.tau_flex_max)
-    strength = (1.0 - arm.impairment) * state.fatigue * participation(arm, t)
+    strength = (1.0 - arm.impairment) * state.fatigue * participation(arm.schedule, t if session_time is None else session_time)
     voluntary = strength * drive
-    tremor = arm.tremor_amplitude * math.sin(2.0 * math.pi * arm.tremor_frequency_hz * t + state.tremor_phase)
-    spastic = arm.spasticity * max(-omega_j - arm.spasticity_threshold, 0.0)
+    tremor = tremor_torque(arm, t, state.tremor_phase)
+    spastic = spastic_torque(arm, -omega_j)  # flexors stretched by extension resist it with a flexion torque
     effort = abs(drive) / (arm.tau_flex_max if drive >= 0 else arm.tau_ext_max)
-    fatigue = state.fatigue + dt * (-arm.fatigue_rate * effort + arm.recovery_rate * (1.0 - state.fatigue))
-    fatigue = min(max(fatigue, arm.fatigue_floor), 1.0)
+    fatigue = fatigue_step(arm, state.fatigue, effort, dt)
     out = AffectedOutputs(human_torque=voluntary + tremor + spastic, voluntary_torque=voluntary,
                           intended=th_i, effort=effort)
     return out, AffectedState(fatigue=fatigue, tremor_phase=state.tremor_phase)

@@ -8,13 +8,13 @@ sequence give the same run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from devices.sim.pvsed import patient as pt
 from devices.sim.pvsed import plant as pl
-from devices.sim.pvsed.emg import EmgParams
+from devices.sim.patient.emg import EmgParams
 from devices.sim.pvsed.sensors import ImuParams, ImuState, imu_initial_state, imu_step, quantise
 
 
@@ -46,6 +46,12 @@ class SimState:
     imu_ref: ImuState
     human_torque: float = 0.0
     motor_torque: float = 0.0
+    session_t0: float = 0.0  # device time (s) of the activation that started the session
+
+    @property
+    def session_time(self) -> float:
+        """Time since the session started (s): the clock of the behaviour schedule."""
+        return self.t - self.session_t0
 
 
 @dataclass(frozen=True)
@@ -109,7 +115,7 @@ def sim_step(params: SimParams, state: SimState, actuation: Actuation, dt: float
              rng: np.random.Generator) -> tuple[SimOutputs, SimState]:
     """Advance the device and the patient by dt; sample the IMUs when an update is due."""
     human, affected = pt.affected_step(params.patient, state.affected, state.t, state.plant.theta_j,
-                                       state.plant.omega_j, dt)
+                                       state.plant.omega_j, dt, session_time=state.session_time)
     plant_out, plant = pl.step(params.plant, state.plant,
                                pl.PvsedInputs(motor_torque=actuation.motor_torque,
                                               stiffness_setpoint=actuation.stiffness,
@@ -122,8 +128,14 @@ def sim_step(params: SimParams, state: SimState, actuation: Actuation, dt: float
     else:
         imu_ref = state.imu_ref
     new = SimState(t=t, plant=plant, affected=affected, imu_arm=imu_arm, imu_ref=imu_ref,
-                   human_torque=human.human_torque, motor_torque=plant_out.motor_torque)
+                   human_torque=human.human_torque, motor_torque=plant_out.motor_torque, session_t0=state.session_t0)
     return observe(params, new), new
+
+
+def start_session(params: SimParams, state: SimState) -> SimState:
+    """A session starts now: the behaviour schedule restarts and the arm is rested (fatigue 1). The healthy
+    arm's curls carry on where they are, so that no sensor jumps."""
+    return replace(state, session_t0=state.t, affected=replace(state.affected, fatigue=1.0))
 
 
 def tracking_error(outputs: SimOutputs) -> float:
@@ -132,4 +144,4 @@ def tracking_error(outputs: SimOutputs) -> float:
 
 
 __all__ = ["SimParams", "SimState", "SimOutputs", "Actuation", "make_params", "initial_state", "observe",
-           "sim_step", "tracking_error"]
+           "sim_step", "start_session", "tracking_error"]

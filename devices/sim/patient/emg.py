@@ -1,7 +1,7 @@
 """Synthetic raw sEMG (SCIENCE.md §6): zero-mean band-limited Gaussian noise whose amplitude follows the
 muscle activation, plus measurement noise and optional mains hum. Streams block by block with carried
 filter state (``scipy.signal.sosfilt`` with ``zi``): any chunking of the same activation gives the same
-samples as one call (tests/devices/test_pvsed_emg.py).
+samples as one call (tests/devices/sim/test_emg_synthesis.py).
 
 Per channel c and sample k (mV):
     x[k] = rms_full · a_c[k] · s[k] + noise_rms · n[k] + hum · sin(2π f_mains k/f_s + φ_c)

@@ -1,0 +1,80 @@
+"""The simulator kinds ``python -m devices.sim KIND`` can run, and the options every kind understands.
+
+Each kind names a factory ``build(options: SimOptions) -> DeviceModel`` in its own package (imported on
+demand, so one kind's dependencies never slow another's start) and its default control and physics rates.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any
+
+from devices.node.model import DeviceModel
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """What a simulator is asked to be, common to every kind.
+
+    patient: impairment profile (``devices.sim.patient.profiles.PROFILES``); schedule: behaviour schedule
+    (``SCHEDULES``); load_kg: a load in the healthy hand (kg; the 1-DOF curl task); seed: the one seed of
+    every random stream (None = fresh entropy); hum_mV / mains_hz: mains hum on the raw sEMG (mV, Hz);
+    patient_params: overrides of the patient's fields by name (see each kind's docs); device_params: kind
+    specific options (e.g. the PVSED's ``imu_rate_hz``).
+    """
+
+    patient: str = "moderate"
+    schedule: str = "active"
+    load_kg: float = 0.0
+    seed: int | None = 0
+    hum_mV: float = 0.0
+    mains_hz: float = 50.0
+    patient_params: dict[str, Any] = field(default_factory=dict)
+    device_params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Kind:
+    factory: str  # "package.module:function"
+    rate_hz: float  # default control / state rate
+    physics_rate_hz: float  # default physics rate
+    summary: str
+
+
+KINDS: dict[str, Kind] = {
+    "pvsed": Kind("devices.sim.pvsed.device:build", 500.0, 1000.0,
+                  "1-DOF elbow exoskeleton with a variable stiffness actuator (TPI paper)"),
+    "end_effector": Kind("devices.sim.end_effector.device:build", 500.0, 1000.0,
+                         "2-DOF planar end-effector robot with pneumatic swing cylinders (mapping paper)"),
+    "cable_arm": Kind("devices.sim.cable_arm.device:build", 500.0, 1000.0,
+                      "2-DOF cable-driven arm with a joint-torque interface (PPC paper)"),
+    "mock": Kind("devices.node.mock:build", 500.0, 1000.0, "echoes commands into its state (no physics)"),
+}
+
+
+def kind(name: str) -> Kind:
+    if name not in KINDS:
+        raise ValueError(f"unknown device kind {name!r}; choose one of {', '.join(KINDS)}")
+    return KINDS[name]
+
+
+def build_model(name: str, options: SimOptions | None = None) -> DeviceModel:
+    """The device model of kind ``name`` built from ``options``."""
+    module, function = kind(name).factory.split(":")
+    return getattr(importlib.import_module(module), function)(options or SimOptions())
+
+
+def kind_for_device(entry: str) -> tuple[str, str]:
+    """(device id, kind) of a configured device: ``"ID=KIND"``, or an id that starts with a kind's name
+    (``pvsed-1``, ``end-effector-2``, ``cable-arm-1``; ``-`` and ``_`` alike)."""
+    if "=" in entry:
+        device_id, name = (part.strip() for part in entry.split("=", 1))
+        kind(name)
+        return device_id, name
+    normalised = entry.replace("-", "_")
+    matches = [name for name in KINDS if normalised.startswith(name)]
+    if not matches:
+        raise ValueError(f"cannot tell the kind of device {entry!r}: write it as {entry}=KIND with KIND one of "
+                         f"{', '.join(KINDS)}")
+    return entry, max(matches, key=len)
