@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from devices.sim.pvsed import plant as pl
@@ -175,3 +176,23 @@ def test_free_swing_with_max_stiffness_stays_bounded_and_decays():
                           theta_2=pl.THETA2_MAX)
     _, state = run(params, state, pl.PvsedInputs(stiffness_setpoint=pl.STIFFNESS_MAX), 20.0)
     assert abs(state.omega_j) < 0.05 and abs(state.omega_1) < 1.0
+
+
+def test_advance_equals_the_reference_rk4():
+    """The written-out RK4 of ``advance`` is the textbook RK4 over ``_derivatives``, step by step from the same
+    states, also in the deflection and link end stops (only rounding may differ)."""
+    params = pl.PvsedParams()
+    rng = np.random.default_rng(3)
+    state = pl.PvsedState(theta_j=math.radians(120.0), theta_1=math.radians(150.0))
+    in_stops = 0
+    for _ in range(3000):
+        inputs = pl.PvsedInputs(motor_torque=float(rng.uniform(-45, 45)), stiffness_setpoint=float(rng.uniform(10, 130)),
+                                human_torque=float(rng.uniform(-10, 10)))
+        fast = pl.advance(params, state, inputs, 1e-3)
+        slow = pl.reference_step(params, state, inputs, 1e-3)
+        for name in ("theta_j", "omega_j", "theta_1", "omega_1", "theta_2"):
+            assert getattr(fast, name) == pytest.approx(getattr(slow, name), rel=1e-12, abs=1e-12), name
+        in_stops += (abs(slow.theta_1 - slow.theta_j) > params.deflection_max
+                     or not params.joint_min <= slow.theta_j <= params.joint_max)
+        state = slow
+    assert in_stops > 100  # the random drive really exercised the end stops

@@ -17,8 +17,9 @@ from devices.sim.patient import emg
 from devices.sim.pvsed import plant as pl
 from devices.sim.pvsed.patient import healthy_activation
 from devices.sim.pvsed.sim import Actuation as SimActuation
-from devices.sim.pvsed.sim import SimParams, initial_state, make_params, observe, sim_step, start_session
+from devices.sim.pvsed.sim import SimOutputs, SimParams, advance, initial_state, make_params, observe, start_session
 
+EMG_AHEAD_S = 0.2  # sEMG synthesised per filter call (s); see _synthesise_emg
 VELOCITY_MAX = 2.0 * math.pi  # rad/s: over-speed trip of the node while active (curls peak at ≈ 1.1 rad/s)
 
 
@@ -30,9 +31,10 @@ class PvsedDevice(DeviceModel):
         self.rng = np.random.default_rng(physics_seq)
         self.emg_rng = np.random.default_rng(emg_seq)
         self.state = initial_state(self.params, self.rng)
-        self.outputs = observe(self.params, self.state)
+        self._observed: SimOutputs | None = None
         self.emg_state = emg.initial_state(self.params.emg, self.emg_rng)
         self._emg_emitted = 0
+        self._emg_ahead = np.empty((0, len(self.params.emg.channels)))  # synthesised, not yet due (samples, channels)
 
     @classmethod
     def from_profile(cls, profile: str = "moderate", load_kg: float = 0.0, seed: int | None = 0,
@@ -74,11 +76,19 @@ class PvsedDevice(DeviceModel):
         else:
             command = SimActuation(actuation.motor_torque[0] if actuation.motor_torque else 0.0,
                                    actuation.stiffness[0] if actuation.stiffness else pl.STIFFNESS_MIN)
-        self.outputs, self.state = sim_step(self.params, self.state, command, dt, self.rng)
+        self.state = advance(self.params, self.state, command, dt, self.rng)
+        self._observed = None
+
+    @property
+    def outputs(self) -> SimOutputs:
+        """The sensor readings of the current state (observed once per state, on demand)."""
+        if self._observed is None:
+            self._observed = observe(self.params, self.state)
+        return self._observed
 
     def on_activate(self) -> None:
         self.state = start_session(self.params, self.state)
-        self.outputs = observe(self.params, self.state)
+        self._observed = None
 
     def measure(self) -> Measurement:
         o = self.outputs
@@ -95,13 +105,23 @@ class PvsedDevice(DeviceModel):
         if n_blocks <= 0:
             return []
         n = n_blocks * block
+        if len(self._emg_ahead) < n:
+            self._synthesise_emg(max(n - len(self._emg_ahead), int(EMG_AHEAD_S * rate)))
+        samples, self._emg_ahead = self._emg_ahead[:n], self._emg_ahead[n:]
         start = self._emg_emitted
+        self._emg_emitted += n
+        return [((start + i * block) / rate, samples[i * block:(i + 1) * block].T) for i in range(n_blocks)]
+
+    def _synthesise_emg(self, n: int) -> None:
+        """Append n samples to the buffer. The healthy arm is open loop (a function of time), so its sEMG can
+        be made ahead in larger chunks (one filter call per chunk); it is published only once due."""
+        rate = self.params.emg.rate_hz
+        start = self._emg_emitted + len(self._emg_ahead)
         times = (start + np.arange(n)) / rate
         p = self.params.patient
         activation = healthy_activation(p.subject, p.healthy, p.task, times)
         samples, self.emg_state = emg.step(self.params.emg, self.emg_state, activation, self.emg_rng)
-        self._emg_emitted += n
-        return [((start + i * block) / rate, samples[i * block:(i + 1) * block].T) for i in range(n_blocks)]
+        self._emg_ahead = np.concatenate([self._emg_ahead, samples]) if len(self._emg_ahead) else samples
 
 
 def build(options) -> PvsedDevice:

@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,27 +53,27 @@ class Subject:
     body_mass_kg: float = 70.0
     forearm_hand_length_m: float = 0.41
 
-    @property
+    @cached_property
     def forearm_mass(self) -> float:
         """m_f = 0.022 × body mass (kg)."""
         return 0.022 * self.body_mass_kg
 
-    @property
+    @cached_property
     def forearm_com(self) -> float:
         """l_f = 0.682 × forearm-and-hand length (m), elbow to centre of mass."""
         return 0.682 * self.forearm_hand_length_m
 
-    @property
+    @cached_property
     def forearm_inertia(self) -> float:
         """J_h = (2/3)·m_f·l_f² about the elbow (kg·m²)."""
         return (2.0 / 3.0) * self.forearm_mass * self.forearm_com**2
 
-    @property
+    @cached_property
     def forearm_gravity(self) -> float:
         """m_f·g·l_f (N·m): gravity torque of the forearm held horizontal."""
         return self.forearm_mass * G * self.forearm_com
 
-    @property
+    @cached_property
     def forearm_damping(self) -> float:
         """B_h = 2·J_h·ω·ξ, ω = √(m_f g l_f / J_h), ξ = 0.7 (SCIENCE.md §3), N·m·s/rad (≈ 0.81)."""
         omega = math.sqrt(self.forearm_gravity / self.forearm_inertia)
@@ -103,6 +105,16 @@ class CurlTask:
     period_s: float = 4.0
     rest_s: float = 2.0
 
+    @cached_property
+    def omega(self) -> float:
+        """Curl angular frequency 2π/period (rad/s)."""
+        return 2.0 * math.pi / self.period_s
+
+    @cached_property
+    def half_range(self) -> float:
+        """(hi − lo)/2 (rad)."""
+        return 0.5 * (self.theta_high - self.theta_low)
+
 
 def curl_reference(task: CurlTask, t):
     """θ_ref, θ̇_ref, θ̈_ref at time(s) ``t`` (scalar or array) → three floats or arrays."""
@@ -123,8 +135,8 @@ def curl_reference_scalar(task: CurlTask, t: float) -> tuple[float, float, float
     """Scalar fast path of :func:`curl_reference` (no numpy), used at 1 kHz."""
     if t < task.rest_s:
         return task.theta_low, 0.0, 0.0
-    w = 2.0 * math.pi / task.period_s
-    half = 0.5 * (task.theta_high - task.theta_low)
+    w = task.omega
+    half = task.half_range
     phase = w * (t - task.rest_s)
     c = math.cos(phase)
     return task.theta_low + half * (1.0 - c), half * w * math.sin(phase), half * w * w * c
@@ -187,8 +199,7 @@ class AffectedArm(Impairment):
     schedule: tuple[tuple[float, float], ...] = ((0.0, 1.0),)
 
 
-@dataclass(frozen=True)
-class AffectedState:
+class AffectedState(NamedTuple):
     """fatigue F in [floor, 1]; tremor_phase φ (rad), drawn once."""
 
     fatigue: float = 1.0
@@ -207,8 +218,7 @@ def affected_initial_state(params: PatientParams, rng: np.random.Generator) -> A
     return AffectedState(fatigue=1.0, tremor_phase=float(rng.uniform(0.0, 2.0 * math.pi)))
 
 
-@dataclass(frozen=True)
-class AffectedOutputs:
+class AffectedOutputs(NamedTuple):
     """human_torque τ_h (N·m), its voluntary part, the intended angle θ_int (rad), the effort (0…1)."""
 
     human_torque: float

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 G = 9.81  # m/s²
 
@@ -131,9 +132,9 @@ class PvsedParams:
                 "gravity_torque": self.gravity_torque}
 
 
-@dataclass(frozen=True)
-class PvsedState:
-    """theta_j, theta_1, theta_2 in rad; omega_j, omega_1 in rad/s."""
+class PvsedState(NamedTuple):
+    """theta_j, theta_1, theta_2 in rad; omega_j, omega_1 in rad/s. (A NamedTuple, like every record made
+    at the physics rate: immutable, and about half the construction cost of a frozen dataclass.)"""
 
     theta_j: float = math.radians(15.0)
     omega_j: float = 0.0
@@ -142,8 +143,7 @@ class PvsedState:
     theta_2: float = 0.0
 
 
-@dataclass(frozen=True)
-class PvsedInputs:
+class PvsedInputs(NamedTuple):
     """One step's inputs (held over the step).
 
     motor_torque: τ_1 commanded at the joint side, N·m (saturated at ±torque_max).
@@ -215,39 +215,86 @@ def _pivot_step(p: PvsedParams, theta_2: float, target: float, dt: float) -> flo
     return min(max(theta_2 + move, 0.0), THETA2_MAX)
 
 
-def step(params: PvsedParams, state: PvsedState, inputs: PvsedInputs, dt: float) -> tuple[PvsedOutputs, PvsedState]:
-    """Advance the plant by ``dt`` s. Returns ``(outputs, new_state)`` (the project's step convention)."""
+def advance(params: PvsedParams, state: PvsedState, inputs: PvsedInputs, dt: float) -> PvsedState:
+    """The state after ``dt`` s (what :func:`step` returns, without its outputs).
+
+    The RK4 stages of :func:`_derivatives` are written out with locals: this runs at the physics rate
+    and the function calls and attribute lookups cost more than the arithmetic in CPython. The test
+    ``test_advance_equals_the_reference_rk4`` checks it against the plain composition of the parts.
+    """
     p = params
+    theta_2 = state.theta_2
     target = pivot_from_stiffness(inputs.stiffness_setpoint)
-    theta_2 = _pivot_step(p, state.theta_2, target, dt)
+    if target != theta_2:  # the pivot rests on its set-point most of the time: no move to compute then
+        theta_2 = _pivot_step(p, theta_2, target, dt)
     k = stiffness_from_pivot(theta_2)
     tau_1 = min(max(inputs.motor_torque, -p.torque_max), p.torque_max)
     tau_ext = inputs.human_torque + inputs.load_torque
+    inv_jj, inv_j1, b_j, b_1, grav = 1.0 / p.J_j, 1.0 / p.J_1, p.B_j, p.B_1, p.gravity_torque
+    d_max, j_min, j_max = p.deflection_max, p.joint_min, p.joint_max
+    sin = math.sin
+
+    def deriv(th_j: float, w_j: float, th_1: float, w_1: float) -> tuple[float, float]:
+        deflection = th_1 - th_j
+        tau_j = k * deflection
+        if deflection > d_max or deflection < -d_max:
+            tau_j += _deflection_torque(p, deflection, w_1 - w_j)
+        tau = tau_j + tau_ext - b_j * w_j - grav * sin(th_j)
+        if th_j > j_max or th_j < j_min:
+            tau += _stop_torque(p, th_j, w_j)
+        return tau * inv_jj, (tau_1 - b_1 * w_1 - tau_j) * inv_j1
 
     x0, x1, x2, x3 = state.theta_j, state.omega_j, state.theta_1, state.omega_1
-    h = dt
-    k1 = _derivatives(p, k, tau_1, tau_ext, x0, x1, x2, x3)
-    k2 = _derivatives(p, k, tau_1, tau_ext, x0 + 0.5 * h * k1[0], x1 + 0.5 * h * k1[1],
-                      x2 + 0.5 * h * k1[2], x3 + 0.5 * h * k1[3])
-    k3 = _derivatives(p, k, tau_1, tau_ext, x0 + 0.5 * h * k2[0], x1 + 0.5 * h * k2[1],
-                      x2 + 0.5 * h * k2[2], x3 + 0.5 * h * k2[3])
-    k4 = _derivatives(p, k, tau_1, tau_ext, x0 + h * k3[0], x1 + h * k3[1], x2 + h * k3[2], x3 + h * k3[3])
+    h, hh = dt, 0.5 * dt
+    a1, c1 = deriv(x0, x1, x2, x3)
+    a2, c2 = deriv(x0 + hh * x1, x1 + hh * a1, x2 + hh * x3, x3 + hh * c1)
+    v2j, v21 = x1 + hh * a1, x3 + hh * c1
+    a3, c3 = deriv(x0 + hh * v2j, x1 + hh * a2, x2 + hh * v21, x3 + hh * c2)
+    v3j, v31 = x1 + hh * a2, x3 + hh * c2
+    a4, c4 = deriv(x0 + h * v3j, x1 + h * a3, x2 + h * v31, x3 + h * c3)
+    v4j, v41 = x1 + h * a3, x3 + h * c3
     s = h / 6.0
-    new = PvsedState(
-        theta_j=x0 + s * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-        omega_j=x1 + s * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-        theta_1=x2 + s * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-        omega_1=x3 + s * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+    return PvsedState(
+        theta_j=x0 + s * (x1 + 2.0 * v2j + 2.0 * v3j + v4j),
+        omega_j=x1 + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+        theta_1=x2 + s * (x3 + 2.0 * v21 + 2.0 * v31 + v41),
+        omega_1=x3 + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4),
         theta_2=theta_2,
     )
+
+
+def step(params: PvsedParams, state: PvsedState, inputs: PvsedInputs, dt: float) -> tuple[PvsedOutputs, PvsedState]:
+    """Advance the plant by ``dt`` s. Returns ``(outputs, new_state)`` (the project's step convention)."""
+    p = params
+    new = advance(p, state, inputs, dt)
     outputs = PvsedOutputs(
-        stiffness=k,
+        stiffness=stiffness_from_pivot(new.theta_2),
         spring_torque=spring_torque(p, new),
-        motor_torque=tau_1,
+        motor_torque=min(max(inputs.motor_torque, -p.torque_max), p.torque_max),
         stop_torque=_stop_torque(p, new.theta_j, new.omega_j),
-        theta_2_target=target,
+        theta_2_target=pivot_from_stiffness(inputs.stiffness_setpoint),
     )
     return outputs, new
+
+
+def reference_step(params: PvsedParams, state: PvsedState, inputs: PvsedInputs, dt: float) -> PvsedState:
+    """Textbook RK4 over :func:`_derivatives` (slow, clear): the reference :func:`advance` is tested against."""
+    p = params
+    theta_2 = _pivot_step(p, state.theta_2, pivot_from_stiffness(inputs.stiffness_setpoint), dt)
+    k = stiffness_from_pivot(theta_2)
+    tau_1 = min(max(inputs.motor_torque, -p.torque_max), p.torque_max)
+    tau_ext = inputs.human_torque + inputs.load_torque
+    x = (state.theta_j, state.omega_j, state.theta_1, state.omega_1)
+
+    def f(y):
+        return _derivatives(p, k, tau_1, tau_ext, *y)
+
+    k1 = f(x)
+    k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1)])
+    k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2)])
+    k4 = f([xi + dt * ki for xi, ki in zip(x, k3)])
+    y = [xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+    return PvsedState(theta_j=y[0], omega_j=y[1], theta_1=y[2], omega_1=y[3], theta_2=theta_2)
 
 
 def spring_torque(params: PvsedParams, state: PvsedState) -> float:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,8 +26,7 @@ class ImuParams:
     rate_noise: float = math.radians(0.5)  # rad/s RMS
 
 
-@dataclass(frozen=True)
-class ImuState:
+class ImuState(NamedTuple):
     """The held sample (rad, rad/s) and the time of the next update (s)."""
 
     angle: float

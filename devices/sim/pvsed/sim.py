@@ -8,7 +8,8 @@ sequence give the same run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,8 +38,7 @@ def make_params(profile: str = "moderate", load_kg: float = 0.0, imu_rate_hz: fl
                      imu=ImuParams(rate_hz=imu_rate_hz), emg=emg or EmgParams(), profile=profile)
 
 
-@dataclass(frozen=True)
-class SimState:
+class SimState(NamedTuple):
     t: float
     plant: pl.PvsedState
     affected: pt.AffectedState
@@ -54,8 +54,7 @@ class SimState:
         return self.t - self.session_t0
 
 
-@dataclass(frozen=True)
-class Actuation:
+class Actuation(NamedTuple):
     """motor_torque τ_1 (N·m) and stiffness set-point (N·m/rad) for one physics step."""
 
     motor_torque: float = 0.0
@@ -111,15 +110,15 @@ def observe(params: SimParams, state: SimState) -> SimOutputs:
         true_ref=ref[0], human_torque=state.human_torque, motor_torque=state.motor_torque)
 
 
-def sim_step(params: SimParams, state: SimState, actuation: Actuation, dt: float,
-             rng: np.random.Generator) -> tuple[SimOutputs, SimState]:
-    """Advance the device and the patient by dt; sample the IMUs when an update is due."""
+def advance(params: SimParams, state: SimState, actuation: Actuation, dt: float,
+            rng: np.random.Generator) -> SimState:
+    """Advance the device and the patient by dt; sample the IMUs when an update is due (no outputs: the
+    device node reads them once per control period with :func:`observe`)."""
     human, affected = pt.affected_step(params.patient, state.affected, state.t, state.plant.theta_j,
                                        state.plant.omega_j, dt, session_time=state.session_time)
-    plant_out, plant = pl.step(params.plant, state.plant,
-                               pl.PvsedInputs(motor_torque=actuation.motor_torque,
-                                              stiffness_setpoint=actuation.stiffness,
-                                              human_torque=human.human_torque), dt)
+    plant = pl.advance(params.plant, state.plant,
+                       pl.PvsedInputs(motor_torque=actuation.motor_torque, stiffness_setpoint=actuation.stiffness,
+                                      human_torque=human.human_torque), dt)
     t = state.t + dt
     imu_arm = imu_step(params.imu, state.imu_arm, t, plant.theta_j, plant.omega_j, rng)
     if t + 1e-9 >= state.imu_ref.next_update:
@@ -127,15 +126,24 @@ def sim_step(params: SimParams, state: SimState, actuation: Actuation, dt: float
         imu_ref = imu_step(params.imu, state.imu_ref, t, ref[0], ref[1], rng)
     else:
         imu_ref = state.imu_ref
-    new = SimState(t=t, plant=plant, affected=affected, imu_arm=imu_arm, imu_ref=imu_ref,
-                   human_torque=human.human_torque, motor_torque=plant_out.motor_torque, session_t0=state.session_t0)
+    torque_max = params.plant.torque_max
+    return SimState(t=t, plant=plant, affected=affected, imu_arm=imu_arm, imu_ref=imu_ref,
+                    human_torque=human.human_torque,
+                    motor_torque=min(max(actuation.motor_torque, -torque_max), torque_max),
+                    session_t0=state.session_t0)
+
+
+def sim_step(params: SimParams, state: SimState, actuation: Actuation, dt: float,
+             rng: np.random.Generator) -> tuple[SimOutputs, SimState]:
+    """:func:`advance`, then the sensor readings of the new state."""
+    new = advance(params, state, actuation, dt, rng)
     return observe(params, new), new
 
 
 def start_session(params: SimParams, state: SimState) -> SimState:
     """A session starts now: the behaviour schedule restarts and the arm is rested (fatigue 1). The healthy
     arm's curls carry on where they are, so that no sensor jumps."""
-    return replace(state, session_t0=state.t, affected=replace(state.affected, fatigue=1.0))
+    return state._replace(session_t0=state.t, affected=state.affected._replace(fatigue=1.0))
 
 
 def tracking_error(outputs: SimOutputs) -> float:
@@ -144,4 +152,4 @@ def tracking_error(outputs: SimOutputs) -> float:
 
 
 __all__ = ["SimParams", "SimState", "SimOutputs", "Actuation", "make_params", "initial_state", "observe",
-           "sim_step", "start_session", "tracking_error"]
+           "advance", "sim_step", "start_session", "tracking_error"]
