@@ -16,10 +16,13 @@ from __future__ import annotations
 
 import argparse
 import ast
+import dataclasses
+import json
 import logging
 import signal
 import sys
 import threading
+import time
 
 from devices.node.node import DeviceNode
 from devices.sim.kinds import KINDS, SimOptions, build_model, kind
@@ -90,6 +93,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--listen", default="", help="Zenoh endpoints to listen on (default none)")
     parser.add_argument("--mode", default=settings.zenoh_mode, choices=("peer", "client"))
     parser.add_argument("--duration-s", type=float, default=None, help="stop after this many seconds")
+    parser.add_argument("--stats-json", default=None, metavar="PATH",
+                        help="on exit, write the clock's lateness statistics and the process's CPU time as JSON")
     parser.add_argument("--log-level", default="INFO")
     return parser.parse_args(argv)
 
@@ -98,6 +103,16 @@ def options_from(args: argparse.Namespace) -> SimOptions:
     return SimOptions(patient=args.patient, schedule=args.schedule, load_kg=args.load_kg, seed=args.seed,
                       hum_mV=args.hum_mv, mains_hz=args.mains_hz, patient_params=dict(args.patient_params),
                       device_params=dict(args.device_params))
+
+
+def write_stats(path: str, node: DeviceNode, stats, wall_s: float, cpu_s: float) -> None:
+    """The run's numbers for benchmarks: clock statistics, wall and CPU time (s), command counters."""
+    report = {"device_id": node.device_id, "kind": node.info.kind, "rate_hz": node.rate_hz,
+              "physics_rate_hz": node.physics_rate_hz, "wall_s": wall_s, "cpu_s": cpu_s,
+              "cpu_fraction": cpu_s / wall_s if wall_s > 0 else 0.0, **dataclasses.asdict(stats),
+              "commands": {k: node.stats[k] for k in ("received", "applied", "ignored", "stale", "saturated")}}
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(report, f, indent=2)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -137,10 +152,13 @@ def main(argv: list[str] | None = None) -> int:
     if session is None:  # asked to stop while still waiting for the bus (a client waits for its router)
         log.info("device %s stopped before the bus was reachable (%s %s)", node.device_id, args.mode, args.connect)
         return 0
+    wall0, cpu0 = time.monotonic(), time.process_time()
     try:
         stats = serve(node, session, stop, duration_s=args.duration_s)
     finally:
         session.close()
+    if args.stats_json:
+        write_stats(args.stats_json, node, stats, wall_s=time.monotonic() - wall0, cpu_s=time.process_time() - cpu0)
     commands = {k: node.stats[k] for k in ("received", "applied", "ignored", "stale", "saturated")}
     log.info("device %s stopped: %s; commands %s dropped=%d %s", node.device_id, stats.line(),
              " ".join(f"{k}={v}" for k, v in commands.items()), node.drops.total, dict(node.drops.snapshot()))

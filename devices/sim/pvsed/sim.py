@@ -61,8 +61,7 @@ class Actuation(NamedTuple):
     stiffness: float = pl.STIFFNESS_MIN
 
 
-@dataclass(frozen=True)
-class SimOutputs:
+class SimOutputs(NamedTuple):
     """Sensor readings (what the device publishes) and the true values behind them (diagnostics).
 
     q, qd: affected-arm IMU on the output link (rad, rad/s); motor_q: θ_1 encoder (rad); motor_qd (rad/s,
