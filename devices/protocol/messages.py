@@ -9,11 +9,19 @@ device would act on them), so a malformed message never reaches a control loop.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import msgspec
 
 PROTOCOL_VERSION = 1
+
+# Value ranges the decoder enforces (out of range → DecodeError "invalid", counted and dropped).
+Seq = Annotated[int, msgspec.Meta(ge=0)]  # sequence numbers count from 0
+SeqOrNone = Annotated[int, msgspec.Meta(ge=-1)]  # -1: nothing yet
+Count = Annotated[int, msgspec.Meta(ge=0)]
+Rate = Annotated[float, msgspec.Meta(gt=0.0)]  # Hz
+NonNegative = Annotated[float, msgspec.Meta(ge=0.0)]
+Id = Annotated[str, msgspec.Meta(pattern=r"^[A-Za-z0-9_\-.]{1,64}$")]  # as devices.protocol.keys.check_id
 
 DeviceStatus = Literal["inactive", "active", "protective_stop", "estop"]
 """inactive: powered, compliant, no commands expected; active: commands applied, watchdog armed;
@@ -51,21 +59,21 @@ class Message(msgspec.Struct, frozen=True, tag_field="type", kw_only=True):
 class DeviceInfo(Message, frozen=True, kw_only=True, tag="device_info"):
     """Answer to the ``info`` query: what the device is and the limits it enforces."""
 
-    device_id: str
+    device_id: Id
     kind: str  # "pvsed", "end_effector", "cable_arm", "mock", or an adapter's own kind
     dof: int
     joint_names: list[str]
-    rate_hz: float  # state publication rate = the control rate the device expects commands at
-    physics_rate_hz: float  # internal rate (simulators) or hardware loop rate
-    watchdog_periods: int = 20  # commands missing this many control periods → protective stop
+    rate_hz: Rate  # state publication rate = the control rate the device expects commands at
+    physics_rate_hz: Rate  # internal rate (simulators) or hardware loop rate
+    watchdog_periods: Annotated[int, msgspec.Meta(ge=1)] = 20  # commands missing this many control periods → protective stop
     joint_min: list[float]  # rad
     joint_max: list[float]  # rad
-    velocity_max: list[float]  # rad/s
-    torque_max: list[float]  # N·m, motor torque command limit (absolute)
-    stiffness_min: list[float] = []  # N·m/rad, empty when the device has no variable stiffness
-    stiffness_max: list[float] = []  # N·m/rad
+    velocity_max: list[NonNegative]  # rad/s
+    torque_max: list[NonNegative]  # N·m, motor torque command limit (absolute)
+    stiffness_min: list[NonNegative] = []  # N·m/rad, empty when the device has no variable stiffness
+    stiffness_max: list[NonNegative] = []  # N·m/rad
     emg_channels: list[str] = []
-    emg_rate_hz: float = 0.0
+    emg_rate_hz: NonNegative = 0.0  # Hz, 0 without sEMG
     command_interfaces: list[str] = []  # e.g. ["motor_torque", "stiffness"]
     model: dict[str, float] = {}  # nominal plant parameters for model-based control (SI)
     description: str = ""
@@ -84,8 +92,8 @@ class DeviceInfo(Message, frozen=True, kw_only=True, tag="device_info"):
 class DeviceState(Message, frozen=True, kw_only=True, tag="device_state"):
     """One device sample, published at ``rate_hz``. ``seq`` increases by one per sample."""
 
-    device_id: str
-    seq: int
+    device_id: Id
+    seq: Seq
     t: float  # device clock, s
     status: DeviceStatus
     q: list[float]  # joint (output link) angles, rad
@@ -95,8 +103,8 @@ class DeviceState(Message, frozen=True, kw_only=True, tag="device_state"):
     stiffness: list[float] = []  # actual joint stiffness (PVSED K(θ_2)), N·m/rad
     stiffness_actuator: list[float] = []  # stiffness actuator position (PVSED θ_2), rad
     interaction: list[float] = []  # measured interaction torque (N·m) or force (N)
-    last_command_seq: int = -1  # seq of the latest command applied, -1 before the first
-    missed_periods: int = 0  # control periods since that command arrived
+    last_command_seq: SeqOrNone = -1  # seq of the latest command applied, -1 before the first
+    missed_periods: Count = 0  # control periods since that command arrived
     reason: str = ""  # why the device is stopped, when it is
 
     def __post_init__(self) -> None:
@@ -112,10 +120,10 @@ class DeviceState(Message, frozen=True, kw_only=True, tag="device_state"):
 class EmgBlock(Message, frozen=True, kw_only=True, tag="emg_block"):
     """A block of raw sEMG. ``samples[c][k]`` is channel c at time ``t0 + k / rate_hz`` (mV)."""
 
-    device_id: str
-    seq: int
+    device_id: Id
+    seq: Seq  # +1 per block
     t0: float  # device clock of the first sample, s
-    rate_hz: float
+    rate_hz: Rate
     channels: list[str]
     samples: list[list[float]]
 
@@ -133,8 +141,8 @@ class EmgBlock(Message, frozen=True, kw_only=True, tag="emg_block"):
 class ReferenceState(Message, frozen=True, kw_only=True, tag="reference_state"):
     """The healthy arm's sensors for bilateral (mirror) training, at the device rate."""
 
-    device_id: str
-    seq: int
+    device_id: Id
+    seq: Seq  # the DeviceState.seq of the same control period
     t: float  # device clock, s
     q: list[float]  # rad
     qd: list[float]  # rad/s
@@ -152,11 +160,12 @@ class ReferenceState(Message, frozen=True, kw_only=True, tag="reference_state"):
 class Command(Message, frozen=True, kw_only=True, tag="command"):
     """Set-points for one control period. The device holds the latest until the next one arrives."""
 
-    device_id: str
-    seq: int
-    state_seq: int  # the DeviceState.seq this command answers
+    device_id: Id
+    seq: SeqOrNone  # +1 per command; a device applies only a seq above the last one applied (-1: an
+    # out-of-band stop request, obeyed whatever its seq)
+    state_seq: SeqOrNone  # the DeviceState.seq this command answers (-1: none)
     motor_torque: list[float] = []  # N·m
-    stiffness: list[float] = []  # N·m/rad set-point of a variable-stiffness actuator
+    stiffness: list[NonNegative] = []  # N·m/rad set-point of a variable-stiffness actuator
     position: list[float] = []  # rad, for position-controlled devices
     protective_stop: bool = False  # ask the device to enter its protective stop now
     session_id: str = ""
@@ -235,8 +244,8 @@ class TelemetryBatch(Message, frozen=True, kw_only=True, tag="telemetry_batch"):
     """Every control tick of ~20 ms. ``seq`` counts batches of one session from 0 with no gaps; the
     columns are those of ``devices.protocol.columns`` for the controller (NaN where not defined)."""
 
-    session_id: str
-    seq: int
+    session_id: Id
+    seq: Seq
     t: list[float]  # device clock, s
     series: dict[str, list[float]]
 
@@ -255,8 +264,8 @@ EventKind = Literal[
 
 
 class SessionEvent(Message, frozen=True, kw_only=True, tag="session_event"):
-    session_id: str
-    seq: int  # counts events of one session from 0
+    session_id: Id
+    seq: Seq  # counts events of one session from 0
     t: float  # device clock, s (NaN before the first state)
     wall_time: float  # unix time, s
     kind: EventKind
@@ -265,9 +274,9 @@ class SessionEvent(Message, frozen=True, kw_only=True, tag="session_event"):
 
 
 class SpoolRequest(Message, frozen=True, kw_only=True, tag="spool_request"):
-    session_id: str
-    from_seq: int = 0
-    max_batches: int = 500
+    session_id: Id
+    from_seq: Seq = 0
+    max_batches: Annotated[int, msgspec.Meta(ge=1, le=10000)] = 500
 
 
 class SpoolReply(Message, frozen=True, kw_only=True, tag="spool_reply"):

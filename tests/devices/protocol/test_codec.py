@@ -74,6 +74,9 @@ def test_foreign_keys_and_versions_are_refused_with_their_reason():
     ("q", [math.nan], "q holds a non-finite value"),
     ("qd", [0.0, 1.0], "qd has 2 values, expected 1"),
     ("status", "dancing", "Invalid enum value 'dancing'"),
+    ("seq", -3, r"Expected `int` >= 0 - at `\$.seq`"),
+    ("missed_periods", -1, r"Expected `int` >= 0 - at `\$.missed_periods`"),
+    ("device_id", "a/b", r"Expected `str` matching regex .* - at `\$.device_id`"),
 ])
 def test_out_of_range_states_are_refused(field, value, message):
     raw = {**msgspec.to_builtins(STATE), "type": "device_state", field: value}
@@ -86,6 +89,20 @@ def test_a_command_never_carries_a_non_finite_set_point():
            "motor_torque": [math.inf]}
     with pytest.raises(DecodeError, match="motor_torque holds a non-finite value"):
         decode(keys.device_command("d"), msgspec.msgpack.encode(raw))
+
+
+@pytest.mark.parametrize("topic,raw,message", [
+    ("command", {"type": "command", "device_id": "d", "seq": 1, "state_seq": 1, "stiffness": [-5.0]},
+     r"Expected `float` >= 0.0 - at `\$.stiffness\[0\]`"),
+    ("emg", {"type": "emg_block", "device_id": "d", "seq": 0, "t0": 0.0, "rate_hz": 0.0, "channels": [], "samples": []},
+     r"Expected `float` > 0.0 - at `\$.rate_hz`"),
+    ("command", {"type": "command", "device_id": "d", "seq": -2, "state_seq": 0},
+     r"Expected `int` >= -1 - at `\$.seq`"),
+])
+def test_out_of_range_values_are_refused_with_the_field(topic, raw, message):
+    with pytest.raises(DecodeError, match=message) as caught:
+        decode(f"rehab/v1/device/d/{topic}", msgspec.msgpack.encode(raw))
+    assert caught.value.reason == "invalid"
 
 
 def test_fuzzed_payloads_are_counted_and_dropped_never_raised():
