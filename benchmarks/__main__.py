@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks import closed_loop, recording
+from benchmarks import closed_loop, recording, simulators
 
 
 def _postgres_database() -> str | None:
@@ -37,6 +37,15 @@ def _drop(url: str) -> None:
         conn.execute(f'DROP DATABASE IF EXISTS "{url.rsplit("/", 1)[1]}" WITH (FORCE)')
 
 
+def _print_table(result: dict, indent: int) -> None:
+    for key, value in result.items():
+        if isinstance(value, dict):
+            print(" " * indent + key)
+            _print_table(value, indent + 2)
+        else:
+            print(" " * indent + f"{key:{34 - indent}s} {value}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks")
     parser.add_argument("--quick", action="store_true", help="shorter runs (a smoke test of the benchmarks)")
@@ -44,6 +53,12 @@ def main() -> int:
     minutes = 3.0 if args.quick else 30.0
     report: dict = {"when": time.strftime("%Y-%m-%dT%H:%M:%S"), "machine": platform.platform(),
                     "cpus": os.cpu_count(), "results": {}}
+
+    print("simulators in lockstep (real-time factor per kind)…", flush=True)
+    report["results"]["simulators_lockstep"] = simulators.lockstep(seconds=5.0 if args.quick else 20.0)
+    paced_s = 10.0 if args.quick else 60.0
+    print(f"simulators paced in real time: the PVSED alone, then all at once ({paced_s:g} s each)…", flush=True)
+    report["results"]["simulators_paced"] = simulators.paced(seconds=paced_s)
 
     print("closed loop (lockstep PVSED simulator + TPI session loop)…", flush=True)
     report["results"]["closed_loop"] = closed_loop.run(seconds=10.0 if args.quick else 60.0)
@@ -63,8 +78,7 @@ def main() -> int:
 
     for name, result in report["results"].items():
         print(f"\n{name}")
-        for key, value in result.items():
-            print(f"  {key:32s} {value}")
+        _print_table(result, indent=2)
     out = Path(__file__).parent / "results"
     out.mkdir(exist_ok=True)
     path = out / f"report-{time.strftime('%Y%m%d-%H%M%S')}.json"

@@ -70,7 +70,14 @@ class Measurement:
 
 
 class DeviceModel(ABC):
-    """Base of every model the node can run. Subclasses keep their own (mutable) current state."""
+    """Base of every model the node can run. Subclasses keep their own (mutable) current state.
+
+    ``estop_input``: the state of the device's hardware E-stop button (True = pressed). A hardware adapter
+    sets it from its input line; a simulator's process sets it on SIGUSR1 (press) / SIGUSR2 (release). The
+    node latches ``estop`` while it is pressed and refuses ``reset`` until it is released.
+    """
+
+    estop_input: bool = False
 
     @abstractmethod
     def describe(self) -> ModelDescription: ...

@@ -174,6 +174,8 @@ class DeviceNode:
         with self._lock:
             before = self._status
             step = transition(before, op)
+            if step.ok and op == "reset" and self.model.estop_input:
+                step = step._replace(status=before, ok=False, error="the E-stop button is still pressed; release it first")
             if step.ok:
                 if op == "activate" and before != "active":
                     self._set_status_locked("active", "")
@@ -222,6 +224,9 @@ class DeviceNode:
     def tick(self) -> None:
         """One control period: command intake and watchdog, publication, physics, EMG."""
         with self._lock:
+            if self.model.estop_input and self._status != "estop":  # the hardware button wins over everything
+                self.stats["estop_input"] += 1
+                self._set_status_locked("estop", "estop: the E-stop button was pressed")
             command, self._pending = self._pending, None
             if self._status == "active":
                 if command is not None and command.protective_stop:  # a stop request is never stale

@@ -10,6 +10,8 @@ field of the virtual patient's affected arm (e.g. ``--set delay_s=0.3``), ``--de
 option (e.g. ``--device-set imu_rate_hz=100``). Endpoints and mode default to ``backend.settings.Settings()``
 (REHAB_ZENOH_CONNECT, REHAB_ZENOH_MODE). Logs to stderr: one line on start, one per status change, one on
 exit (clock and command statistics). SIGTERM / SIGINT end the loop, undeclare, close the session, exit 0.
+SIGUSR1 presses the simulated device's E-stop button (the device latches ``estop``), SIGUSR2 releases it
+(``reset`` is refused while it is pressed).
 """
 
 from __future__ import annotations
@@ -138,6 +140,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     node.listeners.append(lambda old, new, reason: log.info(
         "device %s status %s -> %s%s", node.device_id, old, new, f" ({reason})" if reason else ""))
+
+    def _estop_button(signum, _frame):  # the simulated device's E-stop button: USR1 presses, USR2 releases
+        model.estop_input = signum == signal.SIGUSR1
+
+    signal.signal(signal.SIGUSR1, _estop_button)
+    signal.signal(signal.SIGUSR2, _estop_button)
 
     from devices.node.runner import serve
     from devices.protocol.bus import open_session

@@ -235,3 +235,36 @@ def test_sigint_while_a_client_still_waits_for_its_router_exits_0(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait(5)
+
+
+def test_the_estop_button_latches_the_device_until_released_and_reset(start_device):
+    device = start_device("mock", "mock-estop")
+    device.wait_ready()
+    latest: dict = {}
+    subscriber = device.session.declare_subscriber(
+        keys.device_state(device.id), lambda s: latest.update(state=decode(keys.device_state(device.id),
+                                                                           s.payload.to_bytes())))
+
+    def wait_status(status: str) -> DeviceState:
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            state = latest.get("state")
+            if state is not None and state.status == status:
+                return state
+            time.sleep(0.01)
+        raise AssertionError(f"device never reported {status}; last {latest.get('state')}")
+
+    try:
+        assert device.control("activate").status == "active"
+        wait_status("active")
+        device.proc.send_signal(signal.SIGUSR1)  # press
+        assert wait_status("estop").reason == "estop: the E-stop button was pressed"
+        refused = device.control("reset")
+        assert not refused.ok and refused.error == "the E-stop button is still pressed; release it first"
+        assert refused.status == "estop"
+        device.proc.send_signal(signal.SIGUSR2)  # release
+        time.sleep(0.05)
+        assert device.control("reset").status == "inactive"
+        assert device.control("activate").status == "active"
+    finally:
+        subscriber.undeclare()
