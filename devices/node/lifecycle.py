@@ -5,6 +5,7 @@
        │ reset               ▼
        └──────────── protective_stop (latched)        any ──estop──▶ estop (latched) ──reset──▶ inactive
 
+- ``configure`` (the device's options) is accepted only while inactive.
 - ``activate`` is refused while a stop is latched ("... send reset first").
 - ``deactivate`` never clears a latch: it answers ok (the device is compliant either way) and the reply's
   status tells the truth.
@@ -17,7 +18,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 LATCHED = ("protective_stop", "estop")
-OPS = ("activate", "deactivate", "reset", "estop", "protective_stop")
+OPS = ("configure", "activate", "deactivate", "reset", "estop", "protective_stop")
 
 
 class Transition(NamedTuple):
@@ -33,6 +34,11 @@ def _latched_error(status: str) -> str:
 
 def transition(status: str, op: str) -> Transition:
     """Where ``op`` takes a device in ``status``; ``ok`` False with the reason when it is refused."""
+    if op == "configure":
+        if status == "inactive":
+            return Transition("inactive", True)
+        hint = "send reset first" if status in LATCHED else "deactivate first"
+        return Transition(status, False, f"configure is accepted only while inactive (device is {status}); {hint}")
     if op == "activate":
         if status in LATCHED:
             return Transition(status, False, _latched_error(status))

@@ -90,6 +90,11 @@ class DeviceModel(ABC):
     def measure(self) -> Measurement:
         """The sensors now (at the node's current device time)."""
 
+    def configure(self, config: dict[str, Any]) -> None:
+        """Apply options while the device is inactive (called in the tick thread). Raise ValueError with a
+        message naming the bad option; the node answers it as the refusal. Default: nothing to configure."""
+        raise ValueError(f"this device ({self.describe().kind}) has no configuration options")
+
     def on_activate(self) -> None:
         """The device has just become active (a session starts): called in the tick thread before the next
         physics tick. Simulators restart their virtual patient's task and fatigue here, so that session

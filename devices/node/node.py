@@ -32,6 +32,7 @@ import math
 import threading
 from collections import Counter
 from collections.abc import Callable
+from typing import Any
 
 from devices.protocol import keys
 from devices.protocol.codec import DropCounter, encode
@@ -51,6 +52,15 @@ from devices.node.model import Actuation, DeviceModel
 log = logging.getLogger("devices.node")
 
 StatusListener = Callable[[str, str, str], None]  # (old status, new status, reason)
+
+
+class _ConfigJob:
+    """A configure request handed from a query thread to the tick thread."""
+
+    def __init__(self, config: dict[str, Any]):
+        self.config = config
+        self.done = threading.Event()
+        self.reply: DeviceControlReply | None = None
 
 
 class DeviceNode:
@@ -78,17 +88,11 @@ class DeviceNode:
         self.control_period = 1.0 / self.rate_hz
         self._publish = publish or (lambda key, payload: None)
 
+        self.device_id = device_id
         d = model.describe()
         self.description = d
         self.dof = d.dof
-        self.info = DeviceInfo(
-            device_id=device_id, kind=d.kind, dof=d.dof, joint_names=list(d.joint_names),
-            rate_hz=self.rate_hz, physics_rate_hz=self.physics_rate_hz, watchdog_periods=self.watchdog_periods,
-            joint_min=list(d.joint_min), joint_max=list(d.joint_max), velocity_max=list(d.velocity_max),
-            torque_max=list(d.torque_max), stiffness_min=list(d.stiffness_min), stiffness_max=list(d.stiffness_max),
-            emg_channels=list(d.emg_channels), emg_rate_hz=float(d.emg_rate_hz),
-            command_interfaces=list(d.command_interfaces), model=dict(d.model), description=d.description,
-            extra=dict(d.extra))
+        self.info = self._info_from(d)
         self.emg_block = max(1, int(round(emg_block_s * d.emg_rate_hz))) if d.emg_channels else 0
 
         self.key_state = keys.device_state(device_id)
@@ -118,6 +122,8 @@ class DeviceNode:
         self._seq = 0  # state seq
         self._emg_seq = 0
         self._activated = False  # set by `activate`, consumed by the next tick (model.on_activate)
+        self._config_job: _ConfigJob | None = None  # a configure waiting for the tick thread
+        self.serving = False  # True while a real-time loop ticks this node from its own thread
 
     # --- public read-only view ------------------------------------------------------------------------
 
@@ -171,6 +177,8 @@ class DeviceNode:
 
     def control(self, op: str, reason: str = "") -> DeviceControlReply:
         """Apply a lifecycle op (activate, deactivate, reset, estop, protective_stop) and answer it."""
+        if op == "configure":
+            return self.configure({})
         with self._lock:
             before = self._status
             step = transition(before, op)
@@ -196,12 +204,63 @@ class DeviceNode:
             log.warning("device %s: %s refused: %s", self.device_id, op, step.error)
         return reply
 
+    def _info_from(self, d) -> DeviceInfo:
+        return DeviceInfo(
+            device_id=self.device_id, kind=d.kind, dof=d.dof, joint_names=list(d.joint_names),
+            rate_hz=self.rate_hz, physics_rate_hz=self.physics_rate_hz, watchdog_periods=self.watchdog_periods,
+            joint_min=list(d.joint_min), joint_max=list(d.joint_max), velocity_max=list(d.velocity_max),
+            torque_max=list(d.torque_max), stiffness_min=list(d.stiffness_min), stiffness_max=list(d.stiffness_max),
+            emg_channels=list(d.emg_channels), emg_rate_hz=float(d.emg_rate_hz),
+            command_interfaces=list(d.command_interfaces), model=dict(d.model), description=d.description,
+            extra=dict(d.extra))
+
+    def configure(self, config: dict[str, Any], timeout_s: float = 2.0) -> DeviceControlReply:
+        """Apply the model's options while inactive. While ``serve`` runs the node (``self.serving``) the
+        tick thread applies them before its next tick — the model is never changed under a running tick."""
+        with self._lock:
+            step = transition(self._status, "configure")
+            if not step.ok:
+                return DeviceControlReply(ok=False, op="configure", status=self._status, error=step.error)
+            if self.serving:
+                job = _ConfigJob(dict(config))
+                self._config_job = job
+        if not self.serving:
+            return self._apply_config(dict(config))
+        if not job.done.wait(timeout_s):
+            return DeviceControlReply(ok=False, op="configure", status=self._status,
+                                      error=f"the device loop did not apply the configuration within {timeout_s:g} s")
+        return job.reply
+
+    def _apply_config(self, config: dict[str, Any]) -> DeviceControlReply:
+        with self._lock:
+            if self._status != "inactive":
+                return DeviceControlReply(ok=False, op="configure", status=self._status,
+                                          error=f"configure is accepted only while inactive (device is {self._status})")
+        try:
+            self.model.configure(config)
+        except (ValueError, TypeError) as exc:
+            return DeviceControlReply(ok=False, op="configure", status=self._status, error=str(exc))
+        d = self.model.describe()
+        if (d.kind, d.dof, list(d.emg_channels), d.emg_rate_hz) != (self.description.kind, self.dof,
+                                                                   list(self.description.emg_channels),
+                                                                   self.description.emg_rate_hz):
+            self._fault("configure changed the device's kind, DOF or sEMG channels; restart the node instead")
+            return DeviceControlReply(ok=False, op="configure", status=self._status,
+                                      error="a configuration may not change the kind, DOF or sEMG channels")
+        self.description = d
+        self.info = self._info_from(d)
+        self.stats["configured"] += 1
+        log.info("device %s configured: %s", self.device_id, config)
+        return DeviceControlReply(ok=True, op="configure", status=self._status)
+
     def handle_control(self, payload) -> bytes:
         """Answer a device_control query payload with an encoded DeviceControlReply."""
         request = self.control_drops.decode(self.key_control, payload, DeviceControlRequest)
         if request is None:
             reply = DeviceControlReply(ok=False, op="", status=self._status,
                                        error="malformed device_control request (expected DeviceControlRequest)")
+        elif request.op == "configure":
+            reply = self.configure(request.config)
         else:
             reply = self.control(request.op, request.reason)
         return encode(reply)
@@ -223,6 +282,10 @@ class DeviceNode:
 
     def tick(self) -> None:
         """One control period: command intake and watchdog, publication, physics, EMG."""
+        if self._config_job is not None:
+            job, self._config_job = self._config_job, None
+            job.reply = self._apply_config(job.config)
+            job.done.set()
         with self._lock:
             if self.model.estop_input and self._status != "estop":  # the hardware button wins over everything
                 self.stats["estop_input"] += 1

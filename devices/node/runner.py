@@ -31,6 +31,7 @@ def serve(node: DeviceNode, session: zenoh.Session, stop: threading.Event,
     clock = RealTimeClock(node.control_period,
                           max_behind_s=max(1, node.watchdog_periods // 4) * node.control_period)
     max_ticks = None if duration_s is None else int(round(duration_s * node.rate_hz))
+    node.serving = True
     try:
         gc.collect()
         gc.freeze()
@@ -41,6 +42,7 @@ def serve(node: DeviceNode, session: zenoh.Session, stop: threading.Event,
                 break
             clock.wait()
     finally:
+        node.serving = False
         transport.close()
         gc.unfreeze()
     stats = clock.stats()

@@ -178,10 +178,14 @@ class Command(Message, frozen=True, kw_only=True, tag="command"):
 
 
 class DeviceControlRequest(Message, frozen=True, kw_only=True, tag="device_control"):
-    """Lifecycle query to a device node. ``activate`` arms the watchdog; ``reset`` leaves a latched stop."""
+    """Lifecycle query to a device node. ``configure`` sets options while inactive (the reply comes once
+    they are applied; the ``info`` answer then reflects them); ``activate`` arms the watchdog; ``reset``
+    leaves a latched stop."""
 
-    op: Literal["activate", "deactivate", "reset", "estop", "protective_stop"]
+    op: Literal["configure", "activate", "deactivate", "reset", "estop", "protective_stop"]
     reason: str = ""
+    config: dict[str, Any] = {}  # ``configure`` only (while inactive): the device's options, e.g. a
+    # simulator's {"patient": "severe", "schedule": "ppc", "patient_params": {"delay_s": 0.3}}
 
 
 class DeviceControlReply(Message, frozen=True, kw_only=True, tag="device_control_reply"):

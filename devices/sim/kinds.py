@@ -7,7 +7,7 @@ demand, so one kind's dependencies never slow another's start) and its default c
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from devices.node.model import DeviceModel
@@ -32,6 +32,31 @@ class SimOptions:
     mains_hz: float = 50.0
     patient_params: dict[str, Any] = field(default_factory=dict)
     device_params: dict[str, Any] = field(default_factory=dict)
+
+
+CONFIGURABLE = ("patient", "schedule", "load_kg", "patient_params", "hum_mV", "mains_hz")
+"""The options a ``configure`` request may change on a running simulator (the seed and the kind's device
+options are fixed for the life of the process)."""
+
+
+def merge_options(options: SimOptions, config: dict[str, Any]) -> SimOptions:
+    """``options`` with the fields of a ``configure`` request applied; ValueError names a bad field."""
+    unknown = set(config) - set(CONFIGURABLE)
+    if unknown:
+        raise ValueError(f"unknown simulator option(s) {', '.join(sorted(unknown))}; "
+                         f"configurable: {', '.join(CONFIGURABLE)}")
+    changes: dict[str, Any] = {}
+    for name, value in config.items():
+        if name in ("patient", "schedule") and not isinstance(value, str):
+            raise ValueError(f"{name} must be a name, got {value!r}")
+        if name in ("load_kg", "hum_mV", "mains_hz"):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            value = float(value)
+        if name == "patient_params" and not isinstance(value, dict):
+            raise ValueError(f"patient_params must be a mapping of parameter names to values, got {value!r}")
+        changes[name] = value
+    return replace(options, **changes)
 
 
 @dataclass(frozen=True)

@@ -268,3 +268,16 @@ def test_the_estop_button_latches_the_device_until_released_and_reset(start_devi
         assert device.control("activate").status == "active"
     finally:
         subscriber.undeclare()
+
+
+def test_configure_over_the_bus_changes_the_patient_of_a_running_simulator(start_device):
+    device = start_device("pvsed", "pvsed-cfg", "--patient", "mild")
+    assert device.wait_ready().extra["patient_profile"] == "mild"
+    payload = encode(DeviceControlRequest(op="configure", config={"patient": "flaccid", "schedule": "passive"}))
+    reply = device.query(keys.device_control(device.id), payload)
+    assert reply.ok and reply.op == "configure" and reply.status == "inactive", reply
+    info = device.query(keys.device_info(device.id), encode(InfoRequest()))
+    assert info.extra["patient_profile"] == "flaccid" and info.extra["impairment"] == 1.0
+    refused = device.query(keys.device_control(device.id),
+                           encode(DeviceControlRequest(op="configure", config={"patient": "nobody"})))
+    assert not refused.ok and "unknown patient profile 'nobody'" in refused.error

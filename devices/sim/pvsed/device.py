@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from devices.node.model import Actuation, DeviceModel, Measurement, ModelDescription
+from devices.sim.kinds import SimOptions, merge_options
 from devices.sim.patient import emg
 from devices.sim.pvsed import plant as pl
 from devices.sim.pvsed.patient import healthy_activation
@@ -34,6 +35,7 @@ class PvsedDevice(DeviceModel):
         self._observed: SimOutputs | None = None
         self.emg_state = emg.initial_state(self.params.emg, self.emg_rng)
         self._emg_emitted = 0
+        self.options = SimOptions(patient=self.params.profile, seed=seed)  # what `configure` starts from
         self._emg_ahead = np.empty((0, len(self.params.emg.channels)))  # synthesised, not yet due (samples, channels)
 
     @classmethod
@@ -86,6 +88,21 @@ class PvsedDevice(DeviceModel):
             self._observed = observe(self.params, self.state)
         return self._observed
 
+    def configure(self, config: dict) -> None:
+        """A new virtual patient (``devices.sim.kinds.CONFIGURABLE``) while the device is inactive. The plant,
+        the IMUs and the clocks carry on; the affected arm starts rested; sEMG not yet published is made anew."""
+        options = merge_options(self.options, config)
+        unknown = set(options.device_params) - {"imu_rate_hz"}
+        if unknown:
+            raise ValueError(f"unknown pvsed device parameter(s) {', '.join(sorted(unknown))}")
+        params = make_params(options.patient, options.load_kg, imu_rate_hz=self.params.imu.rate_hz,
+                             emg=emg.EmgParams(hum_mV=options.hum_mV, mains_hz=options.mains_hz),
+                             schedule=options.schedule, **options.patient_params)
+        self.params, self.options = params, options
+        self.state = start_session(params, self.state)
+        self._emg_ahead = self._emg_ahead[:0]
+        self._observed = None
+
     def on_activate(self) -> None:
         self.state = start_session(self.params, self.state)
         self._observed = None
@@ -137,4 +154,6 @@ def build(options) -> PvsedDevice:
                          imu_rate_hz=float(options.device_params.get("imu_rate_hz", 200.0)),
                          emg=emg.EmgParams(hum_mV=options.hum_mV, mains_hz=options.mains_hz),
                          schedule=options.schedule, **options.patient_params)
-    return PvsedDevice(params, options.seed)
+    device = PvsedDevice(params, options.seed)
+    device.options = options
+    return device
