@@ -1,0 +1,124 @@
+"""Reading recording CSVs and raw sEMG arrays: what is accepted, and the exact refusals."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from devices.adapters.replay.files import RecordingError, load_csv, load_npy
+from tests.devices.adapters.helpers import DATA, HEADER, REPO, recording, write_csv
+
+
+def test_the_backend_header_reads_back_exactly(tmp_path):
+    columns = recording(20)
+    path = write_csv(tmp_path / "session.csv", columns)
+    rec = load_csv(path)
+    assert list(rec.columns) == ["theta", "theta_motor", "stiffness", "interaction", "theta_ref"]
+    for name, values in rec.columns.items():
+        assert np.array_equal(values, columns[name]), name
+    assert np.array_equal(rec.t, columns["t"])
+    assert rec.ignored == [name for name in HEADER if name not in ("t", *rec.columns)]
+    assert rec.rate_hz == pytest.approx(500.0)
+    assert rec.duration_s == pytest.approx(19 / 500)
+
+
+def test_units_comments_blank_lines_bom_and_empty_optional_columns(tmp_path):
+    path = tmp_path / "units.csv"
+    path.write_text("\ufeff# exported 2026-01-01\n# patient 7\n"
+                    "t (s),theta [rad],stiffness [N*m/rad],interaction (N·m),theta_ref\n"
+                    "0.0,0.5,20,1.0,\n\n0.01,0.6,21,1.5,nan\n# a note\n0.02,0.7,22,2.0,NaN\n", encoding="utf-8")
+    rec = load_csv(path)
+    assert list(rec.columns) == ["theta", "stiffness", "interaction"]  # theta_ref holds no data: not published
+    assert rec.columns["theta"].tolist() == [0.5, 0.6, 0.7]
+    assert rec.t.tolist() == [0.0, 0.01, 0.02]
+
+
+def _csv(tmp_path, text: str):
+    path = tmp_path / "bad.csv"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("text, message", [
+    ("t,theta_ref\n0,1\n0.1,1\n", "missing required column 'theta' (found: t, theta_ref)"),
+    ("time,theta\n0,1\n0.1,1\n", "missing required column 't' (found: time, theta)"),
+    ("t,theta\n0,1\n0.1,1\n0.1,2\n", "line 4: t = 0.1 s does not increase (previous row t = 0.1 s); "
+                                     "time must increase strictly"),
+    ("t,theta\n0,1\n0.2,1\n0.1,2\n", "line 4: t = 0.1 s does not increase (previous row t = 0.2 s); "
+                                     "time must increase strictly"),
+    ("t,theta\n0,1\n0.1,abc\n", "line 3: column 'theta' is not a number: 'abc'"),
+    ("t,theta\n0,1\n0.1,1,7\n", "line 3: 3 fields, the header has 2"),
+    ("t,theta\n0,1\n0.1,\n", "line 3: column 'theta' has no finite value (empty); it must have one in every row"),
+    ("t,theta,stiffness\n0,1,20\n0.1,1,inf\n", "line 3: column 'stiffness' has no finite value (inf); "
+                                              "it must have one in every row"),
+    ("t,theta [deg]\n0,10\n0.1,20\n", "column 'theta' is in 'deg'; the replay expects 'rad' "
+                                       "(devices.protocol.columns)"),
+    ("t [ms],theta\n0,1\n100,1\n", "column 't' is in 'ms'; the replay expects 's' (devices.protocol.columns)"),
+    ("t,theta,theta\n0,1,1\n0.1,1,1\n", "line 1: column 'theta' appears twice"),
+    ("t,theta\n0,1\n", "needs at least 2 samples, found 1"),
+    ("# only a comment\n", "no header line (expected columns t, theta …)"),
+])
+def test_bad_csv_files_are_refused_with_the_reason(tmp_path, text, message):
+    path = _csv(tmp_path, text)
+    with pytest.raises(RecordingError) as error:
+        load_csv(path)
+    assert str(error.value) == f"{path}: {message}"
+
+
+def test_a_missing_file_and_a_binary_file(tmp_path):
+    with pytest.raises(RecordingError) as error:
+        load_csv(tmp_path / "nope.csv")
+    assert str(error.value) == f"{tmp_path / 'nope.csv'}: cannot open: No such file or directory"
+    binary = tmp_path / "binary.csv"
+    binary.write_bytes(b"t,theta\n\xff\xfe\x01\n")
+    with pytest.raises(RecordingError) as error:
+        load_csv(binary)
+    assert str(error.value) == f"{binary}: not UTF-8 text"
+    nul = tmp_path / "nul.csv"
+    nul.write_bytes(b"t,theta\n0,1\n0.1,\x001\n")
+    with pytest.raises(RecordingError) as error:
+        load_csv(nul)
+    assert str(error.value) == f"{nul}: line 3: column 'theta' is not a number: '\\x001'"
+
+
+def test_the_shared_biceps_recording_loads_as_one_channel():
+    emg = load_npy(DATA, 1000.0, ["biceps"])
+    raw = np.load(DATA)
+    assert emg.samples.shape == (1, raw.size) and emg.channels == ["biceps"] and emg.rate_hz == 1000.0
+    assert np.array_equal(emg.samples[0], raw.astype(np.float64))
+    assert emg.duration_s == pytest.approx(raw.size / 1000.0)
+    assert load_npy(DATA).channels == ["ch0"]
+
+
+@pytest.mark.parametrize("array, kwargs, message", [
+    (np.zeros((2, 3, 4)), {}, "expected shape (samples,) or (channels, samples), got (2, 3, 4)"),
+    (np.zeros((100, 2)), {}, "shape (100, 2) has more channels than samples; the layout is (channels, samples): "
+                             "save the transpose"),
+    (np.zeros((1, 0)), {}, "has no samples"),
+    (np.array([0.0, 1.0, math.nan, 2.0]), {}, "sample 2 of channel 0 is not finite"),
+    (np.array([[0.0, 1.0, 2.0], [0.0, math.inf, 0.0]]), {}, "sample 1 of channel 1 is not finite"),
+    (np.zeros(5, dtype=complex), {}, "samples must be real numbers (mV), found dtype complex128"),
+    (np.zeros((2, 10)), {"channels": ["biceps"]}, "1 channel names (biceps) for 2 channels"),
+    (np.zeros((2, 10)), {"channels": ["a", "a"]}, "channel names must differ, got a, a"),
+    (np.zeros(10), {"rate_hz": 0.0}, "EMG rate must be a positive number of Hz, got 0"),
+])
+def test_bad_npy_files_are_refused_with_the_reason(tmp_path, array, kwargs, message):
+    path = tmp_path / "bad.npy"
+    np.save(path, array)
+    with pytest.raises(RecordingError) as error:
+        load_npy(path, **kwargs)
+    assert str(error.value) == f"{path}: {message}"
+
+
+def test_the_cli_refuses_a_bad_file_before_touching_the_bus(tmp_path):
+    path = _csv(tmp_path, "t,theta_ref\n0,1\n0.1,1\n")
+    result = subprocess.run([sys.executable, "-m", "devices.adapters.replay", str(path), "--id", "bad-1",
+                             "--mode", "client", "--connect", "tcp/127.0.0.1:9"], cwd=REPO,
+                            capture_output=True, text=True, timeout=30)
+    assert result.returncode == 2
+    assert (f"cannot start replay device bad-1: {path}: missing required column 'theta' (found: t, theta_ref)"
+            in result.stderr)
