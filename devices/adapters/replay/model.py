@@ -81,6 +81,7 @@ class ReplayModel(DeviceModel):
         self._emitted = 0  # sEMG samples published
         self.phase = "playing" if start == "launch" else "waiting"
         self.loops = 0
+        self.playback = {"state": self.phase, "t": 0.0, "loops": 0}  # the last change, for the info query
 
     # --- DeviceModel -----------------------------------------------------------------------------------
 
@@ -115,7 +116,7 @@ class ReplayModel(DeviceModel):
             emg_rate_hz=self.emg.rate_hz if self.emg else 0.0, command_interfaces=[],
             description=f"replay of {' with '.join(parts)}: publishes the recording as it was and ignores every "
                         f"command (torque, stiffness, position) — it is a recording",
-            extra={"replay": replay, "playback": {"state": self.phase, "t": 0.0, "loops": 0}})
+            extra={"replay": replay, "playback": dict(self.playback)})
 
     def step(self, actuation: Actuation, dt: float) -> None:
         """Advance the playback clock; the actuation is ignored (a recording cannot be driven)."""
@@ -190,6 +191,7 @@ class ReplayModel(DeviceModel):
         self._notify(phase)
 
     def _notify(self, event: str) -> None:
+        self.playback = {"state": self.phase, "t": self._t, "loops": self.loops}
         if self.on_event is not None:
             self.on_event(event, self._t)
 
@@ -199,14 +201,13 @@ def follow_playback(node, model: ReplayModel) -> None:
     time of the change, loops), so the info query tells whether the recording is still playing."""
 
     def on_event(event: str, t: float) -> None:
-        state = "playing" if event == "looped" else event
         if event == "ended":
             log.info("device %s: replay ended at t=%.3f s; holding the last sample", node.device_id, t)
         elif event == "looped":
             log.info("device %s: replay loop %d begins at t=%.3f s", node.device_id, model.loops, t)
         else:
             log.info("device %s: replay playing from t=%.3f s", node.device_id, t)
-        extra = {**node.info.extra, "playback": {"state": state, "t": t, "loops": model.loops}}
+        extra = {**node.info.extra, "playback": dict(model.playback)}
         node.info = msgspec.structs.replace(node.info, extra=extra)  # one attribute swap: safe across threads
 
     model.on_event = on_event
