@@ -5,7 +5,8 @@ after clock synchronisation with the amplifier's host); the device clock counts 
 node starts on wall-clock deadlines. Each read gives one observation ``device time of the period's start −
 LSL clock now``; the period actually started at or after its deadline, so every observation is at most
 the true offset, short by the tick's scheduling delay. The estimate is the largest observation of the
-last ``window`` reads: a late tick does not move it, and when the node's clock re-anchors after a stall
+last ``window`` reads: a late tick and the catch-up ticks after it (run back to back, each bringing the
+observation ~one period closer) do not move it, and when the node's clock re-anchors after a stall
 (device time then lags wall time for good; the node re-anchors beyond a quarter of its watchdog, 10 ms
 at the defaults) the estimate follows within ``window`` reads.
 
@@ -17,13 +18,14 @@ blocks ``(t0, samples (channels, block))`` out, ``t0 + k / rate_hz`` the device 
   clock drifts against the host's: when a block's first sample's own time is more than ``max_drift_s``
   away from where counting puts it, one sample is repeated (amplifier slow) or dropped (fast) — a
   one-sample slip, counted in ``stats`` — so block times stay within ``max_drift_s`` of acquisition.
-  Drift grows by microseconds per block, so a step beyond twice ``max_drift_s`` is a jump instead
-  (samples lost, a reconnected amplifier, a re-anchored device clock): the block times re-anchor, no
-  sample is dropped or repeated, and it is counted.
+  Drift changes by microseconds from one block to the next, so a change beyond ``jump_s`` is a jump
+  instead (samples lost, a reconnected amplifier, a re-anchored device clock): the block times re-anchor
+  on the sample's own time, no sample is dropped or repeated, and it is counted.
 - resampling (an irregular stream, or another published rate): output sample n is at device time
   n / rate_hz; its value interpolates the input linearly at that time. Linear interpolation attenuates
   content near the input's Nyquist frequency: prefer passthrough. A gap over ``max_gap_s`` between two
-  input samples restarts the output grid after it (no interpolation across missing data).
+  input samples restarts the output grid after it (no interpolation across missing data); input that
+  maps before buffered input (a re-anchored device clock) replaces it, so the input times stay ordered.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ import numpy as np
 class ClockOffset:
     """device time = LSL time + ``value``; see the module docstring."""
 
-    def __init__(self, window: int = 25):
+    def __init__(self, window: int = 5):
         self._recent: deque[float] = deque(maxlen=window)
         self.value: float | None = None
 
@@ -49,11 +51,12 @@ class ClockOffset:
 
 class BlockAssembler:
     def __init__(self, n_channels: int, rate_hz: float, passthrough: bool, max_drift_s: float = 0.01,
-                 max_gap_s: float = 0.05):
+                 jump_s: float = 0.005, max_gap_s: float = 0.05):
         if rate_hz <= 0:
             raise ValueError("rate must be positive")
         self.n_channels, self.rate_hz, self.passthrough = n_channels, float(rate_hz), passthrough
-        self.max_drift_s, self.max_gap_s = max_drift_s, max_gap_s
+        self.max_drift_s, self.jump_s, self.max_gap_s = max_drift_s, jump_s, max_gap_s
+        self._drift = 0.0  # passthrough: the drift of the last block, s
         self.stats: Counter[str] = Counter()
         self._samples = np.empty((0, n_channels))
         self._times = np.empty(0)
@@ -69,6 +72,10 @@ class BlockAssembler:
         if len(times) == 0:
             return
         self.stats["samples_in"] += len(times)
+        if not self.passthrough and len(self._times) and times[0] <= self._times[-1]:
+            keep = self._times < times[0]  # the newer mapping wins: interpolation needs ordered times
+            self.stats["remapped"] += int(len(keep) - keep.sum())
+            self._samples, self._times = self._samples[keep], self._times[keep]
         self._samples = np.concatenate((self._samples, samples))
         self._times = np.concatenate((self._times, times))
 
@@ -89,10 +96,10 @@ class BlockAssembler:
                 self._anchor = (self._next, actual)
             predicted = self._anchor[1] + (self._next - self._anchor[0]) * period
             drift = actual - predicted
-            if abs(drift) > 2 * self.max_drift_s:
+            if abs(drift - self._drift) > self.jump_s:
                 self.stats["reanchored"] += 1
                 self._anchor = (self._next, actual)
-                predicted = actual
+                predicted, drift = actual, 0.0
             elif drift > self.max_drift_s:  # the amplifier is slow: repeat one sample
                 self.stats["repeated"] += 1
                 self._samples = np.concatenate((self._samples[:1], self._samples))
@@ -101,6 +108,7 @@ class BlockAssembler:
                 self.stats["dropped"] += 1
                 self._samples, self._times = self._samples[1:], self._times[1:]
                 continue
+            self._drift = drift
             out.append((predicted, self._samples[:block].T.copy()))
             self._samples, self._times = self._samples[block:], self._times[block:]
             self._next += block

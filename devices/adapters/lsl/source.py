@@ -85,11 +85,12 @@ class LslEmgSource:
 
     rate_hz: published rate, Hz (default the stream's nominal rate; required for an irregular stream).
     channels: names overriding the stream's. unit: the samples' unit overriding the stream's.
-    clock: the LSL clock (``pylsl.local_clock``). max_drift_s / max_gap_s: see ``blocks``.
+    clock: the LSL clock (``pylsl.local_clock``). max_drift_s / jump_s / max_gap_s: see ``blocks``.
     """
 
     def __init__(self, inlet, *, rate_hz: float | None = None, channels: list[str] | None = None,
-                 unit: str | None = None, clock=None, max_drift_s: float = 0.01, max_gap_s: float = 0.05):
+                 unit: str | None = None, clock=None, max_drift_s: float = 0.01, jump_s: float = 0.005,
+                 max_gap_s: float = 0.05):
         self.inlet, self.clock = inlet, clock or pylsl.local_clock
         info = inlet.info()
         self.stream = info
@@ -121,7 +122,7 @@ class LslEmgSource:
         self.passthrough = nominal > 0 and math.isclose(self.rate_hz, nominal, rel_tol=1e-9)
         self.offset = ClockOffset()
         self.lost = False
-        self.assembler = BlockAssembler(n, self.rate_hz, self.passthrough, max_drift_s, max_gap_s)
+        self.assembler = BlockAssembler(n, self.rate_hz, self.passthrough, max_drift_s, jump_s, max_gap_s)
         self.extra = {"lsl": {"name": info.name(), "type": info.type(), "source_id": info.source_id(),
                               "hostname": info.hostname(), "nominal_rate_hz": nominal,
                               "units": self.units, "mode": "passthrough" if self.passthrough else "resampled"}}

@@ -5,7 +5,8 @@
         [--mode peer|client] [--log-level INFO]
 
 For real hardware replace ``LoopbackLink(...)`` in ``build`` with your link and its connection options
-(port, bus id, …). Keep the hardware timeout longer than the node's watchdog (``--watchdog-periods`` ×
+(port, bus id, …). SIGUSR1 presses the loopback's E-stop button, SIGUSR2 releases it (as for the
+simulators); a real link reads its button in ``read``. Keep the hardware timeout longer than the node's watchdog (``--watchdog-periods`` ×
 the control period: 40 ms at the defaults) so that the node's protective stop normally acts first and the
 hardware's own fallback is the net under it.
 """
@@ -13,6 +14,7 @@ hardware's own fallback is the net under it.
 from __future__ import annotations
 
 import logging
+import signal
 import time
 
 from devices.adapters import cli
@@ -52,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
         log.error("cannot start template device %s: %s", args.id, exc)
         return 2
     model.attach(node.control)
+    if isinstance(model.link, LoopbackLink):  # its stand-in for the button: USR1 presses, USR2 releases
+        signal.signal(signal.SIGUSR1, lambda signum, frame: model.link.press_estop())
+        signal.signal(signal.SIGUSR2, lambda signum, frame: model.link.release_estop())
     try:
         return cli.run(node, args, stop, f"link={type(model.link).__name__} "
                                          f"hardware timeout={args.hardware_timeout_ms:g} ms")

@@ -7,6 +7,7 @@ it. Children are always killed in the fixture's finally.
 from __future__ import annotations
 
 import gc
+import re
 import signal
 import threading
 import time
@@ -135,6 +136,7 @@ def test_lsl_outlet_samples_arrive_as_emg_blocks_through_a_real_adapter(start):
         channel.append_child_value("unit", "microvolts")
     outlet = pylsl.StreamOutlet(stream, chunk_size=20)
     device = start("lsl", "amp-bus", "--stream-name", name, "--resolve-timeout", "15")
+    collectors = []
     try:
         info = device.wait_ready()
         assert info.kind == "emg_amplifier" and info.emg_channels == ["biceps", "triceps"]
@@ -144,6 +146,9 @@ def test_lsl_outlet_samples_arrive_as_emg_blocks_through_a_real_adapter(start):
 
         blocks = Collector(device.session, keys.device_emg(device.id))
         states = Collector(device.session, keys.device_state(device.id))
+        collectors += [blocks, states]
+        states.wait(lambda s: len(s) > 10, 5.0, "states (the subscriptions reached the device)")
+        time.sleep(0.1)
         values = np.column_stack([np.arange(1000), -np.arange(1000) * 0.5]).astype(np.float32)  # µV
         t_first = pylsl.local_clock()
         for k in range(50):  # 1 s in real time, 20 samples every 20 ms, stamped at acquisition
@@ -151,25 +156,37 @@ def test_lsl_outlet_samples_arrive_as_emg_blocks_through_a_real_adapter(start):
             outlet.push_chunk(chunk, timestamp=t_first + (k * 20 + 19) / 1000.0)
             deadline = t_first + (k + 1) * 0.02
             time.sleep(max(0.0, deadline - pylsl.local_clock()))
-        got = blocks.wait(lambda b: sum(len(x.samples[0]) for x in b) >= 1000, 5.0, "1000 samples as EmgBlocks")
+        try:
+            got = blocks.wait(lambda b: sum(len(x.samples[0]) for x in b) >= 1000, 5.0, "1000 samples as EmgBlocks")
+        except AssertionError:
+            device.proc.send_signal(signal.SIGTERM)  # its exit line has the LSL block statistics
+            device.proc.wait(10)
+            got = blocks.snapshot()
+            raise AssertionError(f"{sum(len(x.samples[0]) for x in got)} samples in {len(got)} blocks "
+                                 f"(seqs {[x.seq for x in got][:3]}…); device log:\n{device.log.read_text()}")
         seen_states = states.snapshot()
     finally:
-        for collector in ("blocks", "states"):
-            if collector in locals():
-                locals()[collector].close()
-        del outlet
+        for collector in collectors:
+            collector.close()
+        del outlet  # the stream disappears from the host
+
+    device.proc.send_signal(signal.SIGTERM)
+    assert device.proc.wait(10) == 0
+    log = device.log.read_text()
+    assert f"sEMG from LSL stream '{name}'" in log
+    overruns = int(re.search(r"stopped: ticks=\d+ late=\d+ overruns=(\d+)", log)[1])
+    reanchored = int((re.search(r"'reanchored': (\d+)", log) or [0, 0])[1])
 
     assert all(b.channels == ["biceps", "triceps"] and b.rate_hz == 1000.0 for b in got)
     assert [b.seq for b in got] == list(range(got[0].seq, got[0].seq + len(got)))
     samples = np.concatenate([np.asarray(b.samples) for b in got], axis=1)[:, :1000]
     assert np.array_equal(samples, values.T.astype(np.float64) * 1e-3)  # every sample, in mV, unchanged
     t0 = np.array([b.t0 for b in got])
-    assert np.allclose(np.diff(t0), 0.02)  # contiguous on the device clock
+    steps = int(np.sum(~np.isclose(np.diff(t0), 0.02)))
+    # contiguous on the device clock, except where the device's own clock re-anchored after a stall
+    assert steps <= reanchored <= overruns, (steps, reanchored, overruns, np.diff(t0))
     assert seen_states and abs(t0[0] - seen_states[0].t) < 2.0  # on the device clock, not the LSL clock
     assert all(s.q == seen_states[0].q and s.qd == [0.0] for s in seen_states)  # a still arm
-    device.proc.send_signal(signal.SIGTERM)
-    assert device.proc.wait(10) == 0
-    assert f"sEMG from LSL stream '{name}'" in device.log.read_text()
 
 
 def test_template_on_the_bus_follows_commands_and_its_watchdog(start):
@@ -217,7 +234,19 @@ def test_template_on_the_bus_follows_commands_and_its_watchdog(start):
     assert driven[-1].q[0] > driven[0].q[0] and driven[-1].qd[0] > 0  # the loopback moved the joint
     stop = next(s for s in seen if s.status == "protective_stop")
     assert stop.reason.startswith("watchdog")
-    assert device.control("estop", "bus test").status == "estop"
+    assert device.control("reset").status == "inactive"
+    device.proc.send_signal(signal.SIGUSR1)  # the loopback's E-stop button
+    deadline = time.monotonic() + 3.0
+    while device.control("activate").status != "estop" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    reply = device.control("reset")
+    assert (reply.ok, reply.status, reply.error) == (False, "estop", "the E-stop button is still pressed; "
+                                                                     "release it first")
+    device.proc.send_signal(signal.SIGUSR2)
+    deadline = time.monotonic() + 3.0
+    while not device.control("reset").ok and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert device.control("reset").status == "inactive"
     device.proc.send_signal(signal.SIGTERM)
     assert device.proc.wait(10) == 0
     log = device.log.read_text()

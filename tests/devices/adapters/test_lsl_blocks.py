@@ -60,6 +60,16 @@ def test_a_gap_reanchors_the_block_times():
     assert np.array_equal(joined(blocks), samples.T)
 
 
+def test_a_sudden_step_of_the_device_clock_reanchors_without_dropping_samples():
+    samples, times = stream(400, 1000.0)
+    times[200:] -= 0.015  # the node's clock re-anchored: device time now lags by 15 ms
+    assembler = BlockAssembler(2, 1000.0, True)
+    blocks = pop_all(assembler, samples, times, 20, 20)
+    assert assembler.stats["reanchored"] == 1 and assembler.stats["dropped"] == assembler.stats["repeated"] == 0
+    assert np.array_equal(joined(blocks), samples.T)
+    assert [t for t, _ in blocks][9:11] == pytest.approx([0.18, 0.185])
+
+
 def test_resampling_interpolates_on_the_device_grid_and_chunking_does_not_matter():
     rate_in = 2048.0
     times = 0.0123 + np.arange(4096) / rate_in
@@ -86,16 +96,28 @@ def test_resampling_restarts_its_grid_after_a_gap():
     assert all(np.allclose(b[0], t + np.arange(20) / 1000.0) for t, b in blocks)
 
 
+def test_resampling_keeps_its_input_ordered_when_the_mapping_steps_back():
+    times = np.arange(60) / 500.0
+    samples = np.column_stack([times, times])
+    assembler = BlockAssembler(2, 1000.0, False)
+    assembler.push(samples[:30], times[:30])
+    assembler.push(samples[30:], times[30:] - 0.01)  # 10 ms back: overlaps what is buffered
+    blocks = assembler.pop(10)
+    assert assembler.stats["remapped"] > 0 and blocks
+    grid = np.concatenate([t + np.arange(10) / 1000.0 for t, _ in blocks])
+    assert np.all(np.diff(grid) > 0) and np.isfinite(joined(blocks)).all()
+
+
 def test_clock_offset_is_the_top_of_recent_observations():
     rng = np.random.default_rng(1)
-    offset = ClockOffset(window=25)
+    offset = ClockOffset(window=5)
     true = 12.5
     for _ in range(200):  # each observation is short by a scheduling delay of 0 … 1 ms
         estimate = offset.observe(device_now=true, lsl_now=rng.uniform(0.0, 1e-3))
         assert true - 1e-3 <= estimate <= true
     assert estimate > true - 2e-4  # near the top: one on-time tick in the window is enough
-    for _ in range(10):  # a run of late ticks (up to the node's 10 ms re-anchor limit) does not move it
-        assert offset.observe(device_now=true, lsl_now=8e-3) > true - 1e-3  # not 8 ms down
-    for _ in range(25):  # the device clock re-anchored 50 ms back: followed within the window
+    for delay in (8e-3, 6.2e-3, 4.4e-3, 2.6e-3):  # a tick 8 ms late, then catch-up ticks back to back
+        assert offset.observe(device_now=true, lsl_now=delay) > true - 1e-3  # not 8 ms down
+    for _ in range(5):  # the device clock re-anchored 50 ms back: followed within the window
         estimate = offset.observe(device_now=true - 0.05, lsl_now=0.0)
     assert estimate == true - 0.05
