@@ -14,17 +14,20 @@ a joint-torque interface at 500 Hz and no force sensor; it gives no robot model,
   uniform-rod inertia; forearm link with handle 1.0 kg at 0.6 l2, uniform-rod inertia.
 - Joints: M(q) q̈ + C(q, q̇) q̇ + g(q) = τ_c + τ_h + τ_stop − B q̇, τ_c the cable torque, B bearing damping
   0.02 N·m·s/rad. Range shoulder −30° … 120°, elbow 0° … 140°; beyond it a hard stop pushes back
-  (2000 N·m/rad, 20 N·m·s/rad only while penetrating and never pulling).
+  (10⁴ N·m/rad, 50 N·m·s/rad only while penetrating and never pulling: the full elbow torque holds it
+  0.1° deep).
 - Motors (joint side): J_m θ̈_m = τ_m − τ_c − B_m θ̇_m − τ_f sgn(θ̇_m), τ_m the commanded torque saturated at
   ``torque_max`` (40 N·m shoulder, 20 N·m elbow); τ_f the tension-dependent cable friction, which holds the
   motor still (sticks) while the other torques are smaller than it. The drive's current loop is taken as
   ideal at these rates (electrical time constant ≪ 1 ms).
 
-Integrator: semi-implicit (symplectic) Euler at the physics step (1 ms): every force from the state at the
-start of the step, velocities updated, then positions with the new velocities. Coulomb friction enters as
-an impulse that may stop the motor but never reverses it (stick–slip without a smoothing velocity). The
-fastest mode is the motor on the cable, ≈ 250 rad/s (ω·dt ≈ 0.25, stable below 2); the stops add
-≈ 120 rad/s. Energy without damping, friction and actuation stays within ≈ 10⁻³ of its value (tests).
+Integrator: velocity Verlet (kick–drift–kick) at the physics step (1 ms), the second force evaluation
+taking its velocity-dependent terms (Coriolis, damping) at the predicted end velocities so that it stays
+second order. Coulomb friction enters each kick as an impulse that may stop the motor but never reverses
+it (stick–slip without a smoothing velocity). The fastest mode is the motor on the cable, ≈ 250 rad/s
+(ω·dt ≈ 0.25, stable below 2); on a stop the elbow link rings at ≈ 260 rad/s. Without damping, friction and actuation the
+energy stays within ≈ 10⁻⁵ of its value away from the stops (tests); a plain semi-implicit Euler step
+would cost half as much but lets the energy of the swinging arm drift by ≈ 0.3 %/s.
 """
 
 from __future__ import annotations
@@ -80,8 +83,8 @@ class PlantParams:
     joint_damping: tuple[float, float] = (0.02, 0.02)
     joint_min: tuple[float, float] = (math.radians(-30.0), 0.0)
     joint_max: tuple[float, float] = (math.radians(120.0), math.radians(140.0))
-    stop_stiffness: float = 2000.0
-    stop_damping: float = 20.0
+    stop_stiffness: float = 10000.0
+    stop_damping: float = 50.0
     torque_max: tuple[float, float] = (40.0, 20.0)
 
     @cached_property
