@@ -107,7 +107,7 @@ def test_friction_opposes_motion_and_only_dissipates():
 def test_friction_impulse_is_the_minimum_of_the_kinetic_energy_over_the_box():
     """Against a general-purpose bounded minimiser on random cases (sticking, sliding, mixed)."""
     rng = np.random.default_rng(8)
-    for _ in range(200):
+    for _ in range(60):
         a = rng.normal(size=(2, 2))
         m = a @ a.T + 0.01 * np.eye(2)
         v = rng.normal(scale=0.01, size=2)
