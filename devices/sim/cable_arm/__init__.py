@@ -9,6 +9,7 @@ virtual patient (SCIENCE.md §5, §6).
 - ``task``: the desired handle trajectory (approach, then an ellipse) and its joint reference;
 - ``patient``: the affected arm's torques and muscle activations;
 - ``sensors``: joint and motor encoders, velocity estimate;
+- ``semg``: streaming raw sEMG of the affected arm (the shared ``devices.sim.patient.emg`` model);
 - ``sim``: the whole simulator as one pure step;
 - ``device``: ``CableArmDevice`` and its ``build(options)`` factory for the device node.
 """

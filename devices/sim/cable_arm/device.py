@@ -1,6 +1,6 @@
 """The cable-arm simulator as a :class:`devices.node.model.DeviceModel` for the device node.
 
-Keeps the current ``SimState`` and ``EmgState`` and advances them with the pure step functions. Two
+Keeps the current ``SimState`` and ``SemgState`` and advances them with the pure step functions. Two
 independent random streams from one seed (``numpy.random.SeedSequence(seed).spawn(2)``): one for the
 physics (the tremor phases), one for the sEMG, so that sEMG samples do not depend on how the node
 interleaves ticks and blocks.

@@ -27,6 +27,8 @@ deltoid for the shoulder): from the active torque τ_act = strength·sat(τ_vol)
 a = tone + τ_flex / τ_flex,max (resp. τ_ext / τ_ext,max), clipped to [0, 1]. So the sEMG falls to the resting
 tone when the patient is passive or relaxed and rises with the torque they produce: the joint strength
 index computed from it follows the behaviour schedule.
+
+The simulator (``sim``) updates the patient every 2 ms and holds its torques in between.
 """
 
 from __future__ import annotations
@@ -48,8 +50,8 @@ EMG_CHANNELS = ("biceps", "triceps", "deltoid_anterior", "deltoid_posterior")
 
 @dataclass(frozen=True)
 class AffectedArm(Impairment):
-    """The affected arm: the shared impairment fields (``devices.sim.patient.profiles.Impairment``; tremor
-    and spasticity per joint) plus, each (shoulder, elbow):
+    """The affected arm: the shared impairment fields (``devices.sim.patient.profiles.Impairment``; its
+    tremor and spasticity act on each joint with the same values) plus, each (shoulder, elbow):
 
     kp, kd: voluntary correction gains at full strength, (40, 25) N·m/rad and (4, 2) N·m·s/rad (≈ 1.2 Hz
         and 2 Hz on the coupled arm, damping ratio ≈ 0.4–0.5: a modest human "servo").

@@ -1,6 +1,9 @@
 """Cable arm virtual patient: impairment grading, the "ppc" schedule in torque, sEMG and the joint strength
 index, muscle split, spasticity, fatigue."""
 
+import math
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -15,8 +18,8 @@ from devices.sim.patient import emg
 ORDER = ["healthy", "mild", "moderate", "severe", "flaccid"]
 
 
-def rms_error_without_robot(profile, seconds=20.0, settle=8.0):
-    """The patient alone on the compliant robot (zero motor torque), doing the task."""
+def rms_error_without_robot(profile, seconds=12.0, settle=7.0):
+    """The patient alone on the compliant robot (zero motor torque), doing the task (the ellipse from 6 s)."""
     params = S.make_params(profile, "active")
     state = S.initial_state(params, np.random.default_rng(1))
     errors = []
@@ -149,15 +152,22 @@ def test_passive_participation_produces_no_voluntary_torque():
 
 
 def test_fatigue_falls_with_effort_recovers_at_rest_and_a_session_rests_the_arm():
-    params = S.make_params("severe", "ppc")
-    state = S.start_session(params, S.initial_state(params, np.random.default_rng(0)))
-    for _ in range(60_000):  # the robot holds nothing: the patient works hard once active (48 s on)
+    params = S.make_params("severe", "active", fatigue_rate=0.05)  # fast fatigue: seconds instead of minutes
+    state = S.initial_state(params, np.random.default_rng(0))
+    fatigue = [state.patient.fatigue]
+    for k in range(10_000):  # the robot holds nothing: the patient works hard
         state = S.advance(params, state, (0.0, 0.0), 1e-3)
+        if k % 1000 == 999:
+            fatigue.append(state.patient.fatigue)
+    assert all(b < a for a, b in zip(fatigue[1:], fatigue[2:]))
+    assert params.patient.arm.fatigue_floor <= fatigue[-1] < 0.9
+    resting = S.SimParams(plant=params.plant, patient=replace(params.patient, arm=replace(
+        params.patient.arm, schedule=((0.0, 0.0),))))
     tired = state.patient.fatigue
-    assert tired < 0.97
-    for _ in range(35_000):  # still active until 90 s, then relaxed
-        state = S.advance(params, state, (0.0, 0.0), 1e-3)
-    assert state.patient.fatigue > params.patient.arm.fatigue_floor
+    for _ in range(2_000):  # passive: no effort, the recovery term only
+        state = S.advance(resting, state, (0.0, 0.0), 1e-3)
+    recovery = params.patient.arm.recovery_rate
+    assert state.patient.fatigue == pytest.approx(1.0 - (1.0 - tired) * math.exp(-recovery * 2.0), abs=1e-4)
     rested = S.start_session(params, state)
     assert rested.patient.fatigue == 1.0
     assert rested.session_time == 0.0
