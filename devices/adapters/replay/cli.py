@@ -53,6 +53,8 @@ def build(args) -> ReplayModel:
         recording, emg_path = load_csv(args.file), args.emg
     else:
         raise ValueError(f"{args.file}: expected a recording .csv or a raw sEMG .npy")
+    if channels and not emg_path:
+        raise ValueError("--channels names the channels of raw sEMG: give an .npy (FILE or --emg)")
     emg = load_npy(emg_path, args.emg_rate, channels) if emg_path else None
     return ReplayModel(recording, emg, loop=args.loop, start=args.start, kind=args.kind,
                        still_angle=args.still_angle)

@@ -122,3 +122,20 @@ def test_the_cli_refuses_a_bad_file_before_touching_the_bus(tmp_path):
     assert result.returncode == 2
     assert (f"cannot start replay device bad-1: {path}: missing required column 'theta' (found: t, theta_ref)"
             in result.stderr)
+
+
+def test_cli_options_that_do_not_fit_the_files(tmp_path):
+    from devices.adapters.replay.cli import build, parse_args
+
+    csv = write_csv(tmp_path / "s.csv", recording(5))
+    with pytest.raises(ValueError) as error:
+        build(parse_args([str(csv), "--id", "x", "--channels", "biceps"]))
+    assert str(error.value) == "--channels names the channels of raw sEMG: give an .npy (FILE or --emg)"
+    with pytest.raises(ValueError) as error:
+        build(parse_args([str(DATA), "--id", "x", "--emg", str(DATA)]))
+    assert str(error.value) == "FILE is already raw sEMG (.npy); --emg goes beside a recording CSV"
+    with pytest.raises(ValueError) as error:
+        build(parse_args([str(tmp_path / "s.txt"), "--id", "x"]))
+    assert str(error.value) == f"{tmp_path / 's.txt'}: expected a recording .csv or a raw sEMG .npy"
+    model = build(parse_args([str(csv), "--id", "x", "--emg", str(DATA), "--channels", "biceps", "--loop"]))
+    assert model.loop and model.emg.channels == ["biceps"] and model.recording.path == str(csv)
