@@ -10,15 +10,15 @@ Recording CSV (one row per recorded control tick, comma-separated, UTF-8):
 - ``t`` (s) is required and must increase strictly from row to row; the rate need not be uniform;
 - columns used (names from ``devices.protocol.columns.TPI_COLUMNS``, exactly as the backend exports them):
 
-  =============  ===========  ===================================================================
-  column         unit         becomes
-  =============  ===========  ===================================================================
-  ``theta``      rad          DeviceState.q[0] (required); DeviceState.qd[0] = dθ/dt of the column
-  ``theta_motor`` rad         DeviceState.motor_q[0]; motor_qd[0] = its derivative
-  ``stiffness``  N·m/rad      DeviceState.stiffness[0]
-  ``interaction`` N·m         DeviceState.interaction[0]
-  ``theta_ref``  rad          ReferenceState.q[0]; ReferenceState.qd[0] = its derivative
-  =============  ===========  ===================================================================
+  ===================  =========  ============================================================
+  column               unit       becomes
+  ===================  =========  ============================================================
+  ``theta``            rad        DeviceState.q[0] (required); DeviceState.qd[0] = dθ/dt of it
+  ``theta_motor``      rad        DeviceState.motor_q[0]; motor_qd[0] = its derivative
+  ``stiffness``        N·m/rad    DeviceState.stiffness[0]
+  ``interaction``      N·m        DeviceState.interaction[0]
+  ``theta_ref``        rad        ReferenceState.q[0]; ReferenceState.qd[0] = its derivative
+  ===================  =========  ============================================================
 
   Derivatives are ``numpy.gradient`` over ``t`` (central differences inside, one-sided at the ends).
   An optional column that is absent, or empty / NaN in every row (the backend writes NaN where a
