@@ -166,7 +166,7 @@ def check_stop_flag_superseded(ctx: Context) -> CheckResult:
     wall = p.send(p.command(stop_seq, latest.seq, protective_stop=True))
     p.send(p.command(p.take_seq(), latest.seq))  # e.g. the next control tick's output, a moment later
     p.respond(True)  # the runtime keeps commanding: only the stop request can end the active status
-    found = p.wait_status("protective_stop", bound + ctx.config.status_timeout_s, mark)
+    found = p.wait_status("protective_stop", bound + 0.2, mark)  # still active by then: the request is lost
     p.respond(False)
     if f.expect(found is not None, "a stop request followed at once by an ordinary command was lost: the device "
                                    "applied the later command and stayed active"):

@@ -40,7 +40,7 @@ def check_watchdog(ctx: Context) -> CheckResult:
     applied = next((s for s in states if last is not None and s.last_command_seq == last.seq), None)
     commanding = [s for s in states if s.seq <= (applied.seq if applied else stop.seq - periods)]
     f.measure(missed_periods_max_while_commanding=max((s.missed_periods for s in commanding), default=None),
-              reason=stop.reason, stop_last_command_seq=stop.last_command_seq,
+              reason=stop.reason, stop_missed_periods=stop.missed_periods, stop_last_command_seq=stop.last_command_seq,
               last_command_sent=last.seq if last else None)
     if last is None or stop_wall < last.wall:
         f.fail(f"protective stop while commands still flowed ({stop.reason!r}; max missed periods "
@@ -62,6 +62,8 @@ def check_watchdog(ctx: Context) -> CheckResult:
                  f"{periods} periods ({periods * period * 1e3:.1f} ms)")
     f.measure(latency_wall_ms=(stop_wall - last.wall) * 1e3)
     f.expect(bool(stop.reason), "the watchdog stop gives no reason")
+    f.expect(stop.missed_periods >= periods,
+             f"the stop state reports missed_periods {stop.missed_periods}, fewer than the {periods} that tripped it")
     f.expect(stop.last_command_seq == last.seq,
              f"the stop state reports last_command_seq {stop.last_command_seq}, the last command was {last.seq}")
     steps.latched(ctx, f, "protective_stop")

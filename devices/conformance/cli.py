@@ -97,6 +97,11 @@ def main(argv: list[str] | None = None) -> int:
                       f"{result.detail}", flush=True)
 
         results = run_suite(Context(probe, config), only or None, on_result=show)
+    except KeyboardInterrupt:  # leave the device as found: reset, and the responder silent
+        probe.respond(False)
+        probe.control("reset")
+        print("interrupted; device reset", file=sys.stderr)
+        return 130
     finally:
         probe.close()
         session.close()

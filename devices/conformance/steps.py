@@ -39,8 +39,9 @@ def not_applied(ctx: Context, f: Findings, since: int, baseline: int, what: str,
     """No state from ``since`` on (waiting ``periods`` more) shows a command seq other than ``baseline``."""
     ctx.probe.wait_periods(periods, ctx.config.status_timeout_s)
     moved = [s for _, s in ctx.probe.states_since(since) if s.last_command_seq != baseline]
-    return f.expect(not moved, f"{what}: applied (last_command_seq {baseline} → {moved[0].last_command_seq})"
-                    if moved else "")
+    if moved:
+        f.fail(f"{what}: applied (last_command_seq {baseline} → {moved[0].last_command_seq})")
+    return not moved
 
 
 def send_commands(ctx: Context, n: int = 3) -> list[int]:
@@ -104,7 +105,8 @@ def latched(ctx: Context, f: Findings, status: str) -> None:
     control(ctx, f, "deactivate", ok=None, status=status)
     p.wait_periods(3, ctx.config.status_timeout_s)
     left = [s.status for _, s in p.states_since(mark) if s.status != status]
-    f.expect(not left, f"{status} not latched: the stream showed {left[0]!r} before reset" if left else "")
+    if left:
+        f.fail(f"{status} not latched: the stream showed {left[0]!r} before reset")
     mark = p.mark()
     if control(ctx, f, "reset", ok=True, status="inactive") is not None:
         await_status(ctx, f, "inactive", mark, f"reset from {status}")

@@ -6,11 +6,15 @@ must name the check it fails. Adding a kind is one entry in ``KINDS_UNDER_TEST``
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from dataclasses import dataclass
 
 import pytest
 
-from tests.devices.conformance.conftest import free_port
+from devices.conformance import Config, Context, Probe, run_suite
+from devices.protocol.bus import open_session
+from tests.devices.conformance.processes import ENV, REPO, free_port
 
 pytestmark = pytest.mark.bus
 
@@ -90,13 +94,25 @@ def test_a_silent_device_fails_quickly_instead_of_hanging(bus):
 
 def test_no_bus_exits_2_with_the_reason():
     port = free_port()  # nobody listens there
-    import subprocess
-    import sys
-
-    from tests.devices.conformance.conftest import ENV, REPO
-
     done = subprocess.run([sys.executable, "-m", "devices.conformance", "dev-1", "--mode", "client",
                            "--connect", f"tcp/127.0.0.1:{port}", "--wait-s", "1"], cwd=REPO, env=ENV,
                           capture_output=True, text=True, timeout=30)
     assert done.returncode == 2
     assert "cannot open the bus (mode=client" in done.stderr
+
+
+def test_checks_run_from_python_against_a_device_process(bus):
+    """The suite as a library: a test opens its own session and runs chosen checks."""
+    proc = bus.start_sim("mock", "conf-lib")
+    session = open_session("client", connect=bus.endpoint)
+    probe = Probe(session, "conf-lib")
+    try:
+        results = run_suite(Context(probe, Config(wait_s=30.0)), only=["liveliness", "lifecycle", "estop"])
+    finally:
+        probe.close()
+        session.close()
+        bus.stop(proc)
+    assert [r.name for r in results] == ["liveliness", "info", "lifecycle", "estop", "final_state"]
+    assert all(r.passed for r in results), [(r.name, r.detail) for r in results]
+    lifecycle = next(r for r in results if r.name == "lifecycle")
+    assert lifecycle.measured["commands_applied"] >= 0.5 * lifecycle.measured["commands_sent"] > 0
