@@ -30,6 +30,7 @@ from devices.sim.cable_arm.sim import (SimOutputs, SimParams, advance, initial_s
                                       reference, start_session)
 from devices.sim.patient import emg
 
+_NO_TORQUE = (0.0, 0.0)
 VELOCITY_MAX = 2.0 * math.pi  # rad/s: over-speed trip of the node while active (the task peaks at ≈ 0.35 rad/s)
 
 
@@ -84,15 +85,15 @@ class CableArmDevice(DeviceModel):
             })
 
     def step(self, actuation: Actuation, dt: float) -> None:
-        torque = (0.0, 0.0)
-        if not actuation.compliant and actuation.motor_torque:
-            torque = (actuation.motor_torque[0], actuation.motor_torque[1])
-        self.state = advance(self.params, self.state, torque, dt)
+        # the node has validated the command (two finite values within the limits)
+        torque = actuation.motor_torque if actuation.motor_torque and not actuation.compliant else _NO_TORQUE
+        self.state = state = advance(self.params, self.state, torque, dt)
         self._observed = None
-        # the activation of this tick holds for the sEMG samples that fall in it
-        due = int(math.floor(self.state.t * self.params.emg.rate_hz + 1e-6))
+        # the activation of this tick holds for the sEMG samples that fall in it (t ≥ 0: int() is floor)
+        due = int(state.t * self.params.emg.rate_hz + 1e-6)
         if due > self._emg_recorded:
-            self._activation.extend([self.state.patient_out.activation] * (due - self._emg_recorded))
+            activation = state.patient_out.activation
+            self._activation.extend([activation] * (due - self._emg_recorded))
             self._emg_recorded = due
 
     @property
@@ -155,8 +156,10 @@ def build(options) -> CableArmDevice:
     dp = options.device_params
     subject = Subject(**{k: float(dp[k]) for k in SUBJECT_OPTIONS if k in dp})
     task = tk.EllipseTask(**{k: float(dp[k]) for k in TASK_OPTIONS if k in dp})
-    encoders = sn.EncoderParams(period_s=1.0 / float(dp.get("encoder_rate_hz", 500.0)),
-                                velocity_cutoff_hz=float(dp.get("velocity_cutoff_hz", 50.0)))
+    encoder_rate = float(dp.get("encoder_rate_hz", 500.0))
+    if not encoder_rate > 0:
+        raise ValueError(f"encoder_rate_hz = {encoder_rate} must be positive")
+    encoders = sn.EncoderParams(period_s=1.0 / encoder_rate, velocity_cutoff_hz=float(dp.get("velocity_cutoff_hz", 50.0)))
     params = make_params(options.patient, options.schedule, subject=subject, task=task, encoders=encoders,
                          emg=emg.EmgParams(channels=EMG_CHANNELS,
                                            hum_mV=options.hum_mV, mains_hz=options.mains_hz),

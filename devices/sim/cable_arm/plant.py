@@ -102,6 +102,14 @@ class PlantParams:
                        d.coulomb, d.tension_friction * r]
         return tuple(values)
 
+    @cached_property
+    def _limits(self) -> tuple[float, ...]:
+        """Joint damping, range and motor limits as one tuple for the step: B1, B2, min1, max1, min2, max2,
+        1/J_m1, 1/J_m2, τ_max1, τ_max2."""
+        d1, d2 = self.drives
+        return (*self.joint_damping, self.joint_min[0], self.joint_max[0], self.joint_min[1], self.joint_max[1],
+                1.0 / d1.motor_inertia, 1.0 / d2.motor_inertia, *self.torque_max)
+
 
 @dataclass(frozen=True)
 class PlantState:
@@ -157,12 +165,12 @@ def stop_torque(params: PlantParams, i: int, q: float, qd: float) -> float:
     return 0.0
 
 
-def _motor_kick(d: cb.CableDrive, w: float, net: float, friction: float, dt: float) -> float:
-    """Motor velocity after a kick of dt under the net torque ``net`` (N·m) and Coulomb friction
-    ``friction`` (N·m): the friction impulse stops the motor if it can, else it slows it (never reverses
-    it). Stick–slip without a smoothing velocity."""
-    free = w + dt * net / d.motor_inertia
-    impulse = dt * friction / d.motor_inertia
+def _motor_kick(w: float, net: float, friction: float, dt_over_inertia: float) -> float:
+    """Motor velocity (rad/s) after a kick under the net torque ``net`` (N·m) and Coulomb friction
+    ``friction`` (N·m), dt_over_inertia = dt / J_m: the friction impulse stops the motor if it can, else it
+    slows it (never reverses it). Stick–slip without a smoothing velocity."""
+    free = w + dt_over_inertia * net
+    impulse = dt_over_inertia * friction
     if -impulse <= free <= impulse:
         return 0.0
     return free - impulse if free > 0 else free + impulse
@@ -172,12 +180,13 @@ def _forces(params: PlantParams, q1: float, q2: float, v1: float, v2: float, p1:
             w1: float, w2: float, tm1: float, tm2: float, th1: float,
             th2: float) -> tuple[float, float, float, float, float, float]:
     """Joint accelerations (rad/s²), the motors' net torques without Coulomb friction (N·m) and their
-    Coulomb friction levels (N·m) at one state. Written out with locals (``cable.tensions`` and
-    ``cable.friction_level`` inlined): it runs twice per physics step and CPython pays for every call and
-    attribute lookup; ``dynamics.forward_dynamics`` is the readable form of the joint part and the tests
-    check the two agree."""
+    Coulomb friction levels (N·m) at one state. Written out with locals (``cable.tensions``,
+    ``cable.friction_level`` and ``stop_torque``'s test inlined): it runs twice per physics step and
+    CPython pays for every call and attribute lookup; ``dynamics.forward_dynamics`` is the readable form
+    of the joint part and the tests check the two agree."""
     (m11_0, m22, h, g1c, g2c, k1, c1, t01, r1_, bm1, cf1, mu1,
      k2, c2, t02, r2_, bm2, cf2, mu2) = params._constants
+    b1, b2, lo1, hi1, lo2, hi2 = params._limits[:6]
     s = k1 * (p1 - q1) + c1 * (w1 - v1)
     f1 = t01 + s if t01 + s > 0.0 else 0.0
     e1 = t01 - s if t01 - s > 0.0 else 0.0
@@ -187,13 +196,11 @@ def _forces(params: PlantParams, q1: float, q2: float, v1: float, v2: float, p1:
     tc1 = r1_ * (f1 - e1)
     tc2 = r2_ * (f2 - e2)
 
-    b1, b2 = params.joint_damping
     u1 = tc1 + th1 - b1 * v1
     u2 = tc2 + th2 - b2 * v2
-    lo, hi = params.joint_min, params.joint_max
-    if q1 < lo[0] or q1 > hi[0]:
+    if q1 < lo1 or q1 > hi1:
         u1 += stop_torque(params, 0, q1, v1)
-    if q2 < lo[1] or q2 > hi[1]:
+    if q2 < lo2 or q2 > hi2:
         u2 += stop_torque(params, 1, q2, v2)
 
     cq, sq = math.cos(q2), math.sin(q2)
@@ -213,25 +220,28 @@ def advance(params: PlantParams, state: PlantState, motor_torque: tuple[float, f
     """The state after ``dt`` s: velocity Verlet (kick–drift–kick). The second force evaluation takes its
     velocity-dependent terms (Coriolis, damping) at the Euler-predicted end velocities, which keeps the
     scheme second order with velocity-dependent forces."""
-    d1, d2 = params.drives
+    inv_j1, inv_j2, lim1, lim2 = params._limits[6:]
     q1, q2 = state.q
     v1, v2 = state.qd
     p1, p2 = state.motor_q
     w1, w2 = state.motor_qd
-    tm1, tm2 = saturate(params, motor_torque)
+    tm1, tm2 = motor_torque
+    tm1 = -lim1 if tm1 < -lim1 else (lim1 if tm1 > lim1 else tm1)
+    tm2 = -lim2 if tm2 < -lim2 else (lim2 if tm2 > lim2 else tm2)
     th1, th2 = human_torque
     half = 0.5 * dt
+    hj1, hj2 = half * inv_j1, half * inv_j2
 
     a1, a2, n1, n2, fr1, fr2 = _forces(params, q1, q2, v1, v2, p1, p2, w1, w2, tm1, tm2, th1, th2)
     v1h, v2h = v1 + half * a1, v2 + half * a2
-    w1h, w2h = _motor_kick(d1, w1, n1, fr1, half), _motor_kick(d2, w2, n2, fr2, half)
+    w1h, w2h = _motor_kick(w1, n1, fr1, hj1), _motor_kick(w2, n2, fr2, hj2)
     q1, q2 = q1 + dt * v1h, q2 + dt * v2h
     p1, p2 = p1 + dt * w1h, p2 + dt * w2h
     # velocity-dependent terms at the predicted end velocities 2·v_half − v (= v + dt·a)
     a1, a2, n1, n2, fr1, fr2 = _forces(params, q1, q2, v1h + v1h - v1, v2h + v2h - v2, p1, p2,
                                        w1h + w1h - w1, w2h + w2h - w2, tm1, tm2, th1, th2)
     return PlantState((q1, q2), (v1h + half * a1, v2h + half * a2), (p1, p2),
-                      (_motor_kick(d1, w1h, n1, fr1, half), _motor_kick(d2, w2h, n2, fr2, half)))
+                      (_motor_kick(w1h, n1, fr1, hj1), _motor_kick(w2h, n2, fr2, hj2)))
 
 
 def outputs(params: PlantParams, state: PlantState, motor_torque: tuple[float, float] = (0.0, 0.0)) -> PlantOutputs:

@@ -141,6 +141,8 @@ def test_build_honours_the_options():
     (SimOptions(schedule="sometimes"), "sometimes"),
     (SimOptions(load_kg=1.5), "load_kg"),
     (SimOptions(device_params={"radius_x": 0.4}), "ellipse"),
+    (SimOptions(device_params={"encoder_rate_hz": 0}), "encoder_rate_hz"),
+    (SimOptions(device_params={"height_m": 3.5}), "height_m"),
 ])
 def test_build_refuses_what_it_does_not_know(options, message):
     with pytest.raises(ValueError, match=message):
