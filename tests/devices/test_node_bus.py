@@ -116,7 +116,12 @@ def test_watchdog_with_real_processes(start_device):
     try:
         reply = device.control("activate", "watchdog test")
         assert reply.ok and reply.status == "active", reply
-        time.sleep(1.0)  # ≈ 500 commands
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:  # ≈ 1 s on an idle machine; a loaded one gets more time
+            time.sleep(0.05)
+            with lock:
+                if sent["seq"] > 300:
+                    break
         with lock:
             sent["on"] = False
             last_seq, last_wall = sent["seq"], sent["wall"]

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 
-from devices.adapters import cli
+from devices.node import cli
 from devices.adapters.compose import WithEmg
 from devices.adapters.lsl.source import LslEmgSource, LslError
 from devices.adapters.still import STILL_ANGLE, StillArm

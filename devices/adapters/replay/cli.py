@@ -18,7 +18,7 @@ import logging
 import math
 from pathlib import Path
 
-from devices.adapters import cli
+from devices.node import cli
 from devices.adapters.replay.files import RecordingError, load_csv, load_npy
 from devices.adapters.replay.model import STARTS, ReplayModel, follow_playback
 from devices.adapters.still import STILL_ANGLE

@@ -17,7 +17,7 @@ import logging
 import signal
 import time
 
-from devices.adapters import cli
+from devices.node import cli
 from devices.adapters.template.device import TemplateDevice
 from devices.adapters.template.link import LoopbackLink
 
