@@ -2,8 +2,8 @@
 
 ``sim_step(params, state, motor_torque, dt) -> (outputs, state)``; ``advance`` is the same step without the
 outputs (the device node reads them once per control period with :func:`observe`). No randomness after
-:func:`initial_state` (the tremor phases): sEMG noise is drawn block-wise by ``devices.sim.patient.emg``
-from the activations each step leaves in the state.
+:func:`initial_state` (the tremor phases): the device synthesises the sEMG block-wise (``semg``, the model of
+``devices.sim.patient.emg``) from the activations each step leaves in the state.
 
 The patient updates its torques and muscle activations every ``patient_period_s`` (2 ms, 500 Hz) and
 holds them in between: human motor control and the passive arm have bandwidths of a few Hz (the stiffest
