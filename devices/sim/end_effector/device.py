@@ -48,6 +48,8 @@ class EndEffectorDevice(DeviceModel):
         self._emg_floor = np.empty((0, n_ch))  # x₀: synthesised at activation 0, not yet due (samples, channels)
         self._emg_span = np.empty((0, n_ch))  # x₁ − x₀
         self._emg_pattern = np.empty((0, n_ch))  # healthy P_h(t) and P_h(t − delay) of those samples
+        self._actuation: Actuation | None = None
+        self._command = IDLE
         self._emg_rate = self.params.emg.rate_hz
         self._dt: float | None = None
         self._strength = [self.state.affected.strength]  # per physics tick from tick _strength_first
@@ -96,11 +98,11 @@ class EndEffectorDevice(DeviceModel):
             })
 
     def step(self, actuation: Actuation, dt: float) -> None:
-        if actuation.compliant or not actuation.motor_torque:
-            command = IDLE
-        else:
-            command = Command(actuation.motor_torque[0], actuation.motor_torque[1])
-        self.state = advance(self.params, self.state, command, dt, self.noise)
+        if actuation is not self._actuation:  # the node holds one actuation over many ticks
+            self._actuation = actuation
+            self._command = (IDLE if actuation.compliant or not actuation.motor_torque
+                             else Command(actuation.motor_torque[0], actuation.motor_torque[1]))
+        self.state = advance(self.params, self.state, self._command, dt, self.noise)
         self._dt = dt
         self._strength.append(self.state.affected.strength)
 

@@ -187,6 +187,15 @@ def arm_force(params: PatientParams, state: AffectedState, t: float, x: float, y
     return ArmForce(fx, fy, -rest_weight * (1.0 - 0.6 * s), ix, iy), (effort if effort < 1.0 else 1.0)
 
 
+def affected_step(params: PatientParams, state: AffectedState, effort: float, t: float, session_time: float,
+                  x: float, y: float, vx: float, vy: float, dt: float) -> tuple[ArmForce, float, AffectedState]:
+    """One physics tick of the affected arm: fatigue and strength advanced over the tick ending at device
+    time t with the ``effort`` of its drive, then its force at t on the handle at (x, y) moving (vx, vy):
+    (force, the drive's new effort, new state)."""
+    state = affected_advance(params, state, effort, session_time, dt)
+    return (*arm_force(params, state, t, x, y, vx, vy), state)
+
+
 def affected_advance(params: PatientParams, state: AffectedState, effort: float, session_time: float,
                      dt: float) -> AffectedState:
     """Fatigue and the strength lag advanced by dt with the effort of the step's drive."""

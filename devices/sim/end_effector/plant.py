@@ -244,25 +244,25 @@ def _midpoint(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: float) -> tu
 
     def acc(q1: float, q2: float, w1: float, w2: float) -> tuple[float, float, float, float, float]:
         s1, c1, s2, c2 = sin(q1), cos(q1), sin(q2), cos(q2)
-        s12 = s1 * c2 + c1 * s2
-        c12 = c1 * c2 - s1 * s2
-        ja = -L1 * s1 - L2 * s12
-        jb = -L2 * s12
-        jc = L1 * c1 + L2 * c12
-        jd = L2 * c12
+        # Jacobian [[ja, jb], [jc, jd]]: jb = −L2 s12, jd = L2 c12, ja = jb − L1 s1, jc = jd + L1 c1
+        jb = -L2 * (s1 * c2 + c1 * s2)
+        jd = L2 * (c1 * c2 - s1 * s2)
+        ja = jb - L1 * s1
+        jc = jd + L1 * c1
         ac2 = a * c2
         mxa, myc = mx * ja, my * jc
-        m11 = m11_link + 2.0 * ac2 + mxa * ja + myc * jc
+        m11 = m11_link + ac2 + ac2 + mxa * ja + myc * jc
         m12 = m22_link + ac2 + mxa * jb + myc * jd
         m22 = m22_link + mx * jb * jb + my * jd * jd
-        h = a * s2
         w12 = w1 + w2
         w1s, w12s = w1 * w1, w12 * w12
-        # endpoint mass × its velocity-product acceleration J̇ q̇, minus the external force
-        ex = mx * (-L1 * c1 * w1s - L2 * c12 * w12s) - fx
-        ey = my * (-L1 * s1 * w1s - L2 * s12 * w12s) - fy
-        r1 = tau1 + h * w2 * (w1 + w12) - ja * ex - jc * ey - b1 * w1
-        r2 = tau2 - h * w1s - jb * ex - jd * ey - b2 * w2
+        # force on the endpoint less its mass × the velocity-product acceleration J̇ q̇,
+        # J̇ q̇ = (−L1 c1 w1² − L2 c12 w12², −L1 s1 w1² − L2 s12 w12²) in the Jacobian's entries
+        ex = fx + mx * ((jc - jd) * w1s + jd * w12s)
+        ey = fy - my * ((ja - jb) * w1s + jb * w12s)
+        h = a * s2
+        r1 = tau1 + h * w2 * (w1 + w12) + ja * ex + jc * ey - b1 * w1
+        r2 = tau2 - h * w1s + jb * ex + jd * ey - b2 * w2
         if q1 > hi1 or q1 < lo1:
             r1 += stop_torque(k_stop, b_stop, lo1, hi1, q1, w1)
         if q2 > hi2 or q2 < lo2:
@@ -274,7 +274,7 @@ def _midpoint(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: float) -> tu
     hh = 0.5 * dt
     a1, b1_, m11, m12, m22 = acc(q1, q2, w1, w2)
     v1m, v2m = w1 + hh * a1, w2 + hh * b1_
-    a2, b2_ = acc(q1 + hh * w1, q2 + hh * w2, v1m, v2m)[:2]
+    a2, b2_, _, _, _ = acc(q1 + hh * w1, q2 + hh * w2, v1m, v2m)
     return ArmState(q1 + dt * v1m, q2 + dt * v2m, w1 + dt * a2, w2 + dt * b2_), m11, m12, m22
 
 
@@ -294,17 +294,17 @@ def reference_smooth_step(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: 
 
 def advance(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: float) -> ArmState:
     """One step: smooth midpoint step, then the dry-friction impulse (module docstring). The new state."""
-    return _advance(p, state, inputs, dt)[0]
+    return advance_with_friction(p, state, inputs, dt)[0]
 
 
 def step(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: float) -> tuple[ArmOutputs, ArmState]:
     """:func:`advance` with its outputs: (outputs, new state)."""
-    new, l1, l2 = _advance(p, state, inputs, dt)
+    new, l1, l2 = advance_with_friction(p, state, inputs, dt)
     return ArmOutputs(l1 / dt, l2 / dt, *_stops(p, new)), new
 
 
-def _advance(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: float) -> tuple[ArmState, float, float]:
-    """The new state and the friction impulses (N·m·s)."""
+def advance_with_friction(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: float) -> tuple[ArmState, float, float]:
+    """The new state and the friction impulses (N·m·s) of the step."""
     free, m11, m12, m22 = _midpoint(p, state, inputs, dt)
     if not p.has_dry_friction:
         return free, 0.0, 0.0
@@ -312,16 +312,11 @@ def _advance(p: ArmParams, state: ArmState, inputs: ArmInputs, dt: float) -> tup
     w1, w2 = state.w1, state.w2
     static1, static2, coulomb1, coulomb2, vs = p.dry_friction
     # the bound of each joint from its speed at the start of the step (static at rest), friction.stribeck_bound
-    if w1 == 0.0:
-        bound1 = static1 * dt
-    else:
-        r = w1 / vs
-        bound1 = (coulomb1 + (static1 - coulomb1) * math.exp(-r * r)) * dt
-    if w2 == 0.0:
-        bound2 = static2 * dt
-    else:
-        r = w2 / vs
-        bound2 = (coulomb2 + (static2 - coulomb2) * math.exp(-r * r)) * dt
+    # (beyond 6 Stribeck velocities the static excess is below 1e-15 of it: Coulomb)
+    r = w1 / vs
+    bound1 = (coulomb1 + (static1 - coulomb1) * math.exp(-r * r) if -6.0 < r < 6.0 else coulomb1) * dt
+    r = w2 / vs
+    bound2 = (coulomb2 + (static2 - coulomb2) * math.exp(-r * r) if -6.0 < r < 6.0 else coulomb2) * dt
     l1, l2 = friction_impulse(m11, m12, m22, v1, v2, bound1, bound2)
     inv = 1.0 / (m11 * m22 - m12 * m12)
     dv1 = (m22 * l1 - m12 * l2) * inv

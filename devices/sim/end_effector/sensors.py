@@ -66,8 +66,20 @@ class NormalStream:
 
     def __call__(self) -> float:
         if self._next >= len(self._buffer):
-            self._buffer = self.rng.standard_normal(self.block).tolist()
-            self._next = 0
+            self._refill()
         value = self._buffer[self._next]
         self._next += 1
         return value
+
+    def triple(self) -> list[float]:
+        """Three at once (the next three of the same sequence)."""
+        i = self._next
+        if i + 3 > len(self._buffer):
+            self._buffer = self._buffer[i:] + self.rng.standard_normal(self.block).tolist()
+            i = 0
+        self._next = i + 3
+        return self._buffer[i:i + 3]
+
+    def _refill(self) -> None:
+        self._buffer = self.rng.standard_normal(self.block).tolist()
+        self._next = 0

@@ -11,10 +11,11 @@ One physics tick, from the state at time t:
    patient's arm mass M_0 = diag(0.21, 0.15) kg moves with the handle: it is part of the plant's endpoint
    mass (handle 0.25 kg + M_0 → diag(0.46, 0.40) kg), and F_arm is the rest of the arm's force;
 3. the patient's state (fatigue, strength lag) advances, and its force at t + dt is computed from the new
-   handle position and velocity;
+   handle position and velocity (``patient.affected_step``);
 4. the sensors sample t + dt: encoders, velocity estimates, and the handle force sensor, which sits
-   between the hand and the handle and so reads F_arm − M_0·Ẍ (Ẍ the handle's acceleration over the
-   step, J·Δq̇/dt + J̇ q̇), plus noise. In steady motion that is the patient's force.
+   between the hand and the handle and so reads F_arm − M_0·Ẍ (Ẍ the handle's mean acceleration over
+   the step, ΔẊ/dt), plus noise. In steady motion that is the patient's force; when the robot sticks,
+   the hand's mass stopping with the handle shows as a short inertial spike.
 
 The healthy arm is open loop (its circle and activities are functions of time), so it needs no state.
 """
@@ -82,7 +83,7 @@ class SimState(NamedTuple):
     t: device time (s); session_t0: device time of the activation that started the session (s);
     arm: joints; dp1, dp2: cylinder pressure differences (MPa); affected: the patient's arm; force: its
     force on the handle at t; effort: of its drive at t; sensors: the readings at t; tau1, tau2: cylinder
-    torques applied over the last step (N·m).
+    torques applied over the last step (N·m); vx, vy: the handle's velocity at t (m/s).
     """
 
     t: float
@@ -96,6 +97,8 @@ class SimState(NamedTuple):
     sensors: SensorState
     tau1: float = 0.0
     tau2: float = 0.0
+    vx: float = 0.0
+    vy: float = 0.0
 
     @property
     def session_time(self) -> float:
@@ -152,55 +155,66 @@ def initial_state(params: SimParams, rng: np.random.Generator) -> SimState:
 
 
 def advance(params: SimParams, state: SimState, command: Command, dt: float, noise) -> SimState:
-    """The state after dt (see the module docstring for the order of one tick). ``noise()`` → N(0, 1).
+    """The state after dt (see the module docstring for the order of one tick). ``noise.triple()`` → three
+    N(0, 1) numbers (``sensors.NormalStream``).
 
-    Written with locals from ``SimParams.constants``: it runs at the physics rate."""
+    Written with locals from ``SimParams.constants`` and tuple unpacking: it runs at the physics rate."""
     (k1, ps1, g1, tc1, k2, ps2, g2, tc2, l1, l2, angle, tv, sigma, mx, my) = params.constants
+    t, session_t0, a0, dp1, dp2, affected, force, effort, sensors, _, _, vx0, vy0 = state
     exp = math.exp
-    a0 = state.arm
     w1, w2 = a0.w1, a0.w2
     # 1. cylinders (pneumatic.advance written out): Δp → its set-point, compressed by the vane's motion
-    target = min(max(command.tau1 / k1, -ps1), ps1) - g1 * w1
-    dp1 = target + (state.dp1 - target) * exp(-dt / tc1)
+    tau1, tau2 = command
+    target = min(max(tau1 / k1, -ps1), ps1) - g1 * w1
+    dp1 = target + (dp1 - target) * exp(-dt / tc1)
     dp1 = -ps1 if dp1 < -ps1 else (ps1 if dp1 > ps1 else dp1)
-    target = min(max(command.tau2 / k2, -ps2), ps2) - g2 * w2
-    dp2 = target + (state.dp2 - target) * exp(-dt / tc2)
+    target = min(max(tau2 / k2, -ps2), ps2) - g2 * w2
+    dp2 = target + (dp2 - target) * exp(-dt / tc2)
     dp2 = -ps2 if dp2 < -ps2 else (ps2 if dp2 > ps2 else dp2)
     tau1, tau2 = k1 * dp1, k2 * dp2
     # 2. arm, the patient's force held over the step
-    f = state.force
-    a1 = pl.advance(params.arm, a0, pl.ArmInputs(tau1, tau2, f.fx, f.fy), dt)
-    t = state.t + dt
+    a1 = pl.advance_with_friction(params.arm, a0, pl.ArmInputs(tau1, tau2, force[0], force[1]), dt)[0]
+    t += dt
     # 3. patient at t + dt
-    patient = params.patient
-    affected = pt.affected_advance(patient, state.affected, state.effort, t - state.session_t0, dt)
     q1, q2, v1, v2 = a1
     q12 = q1 + q2
     s1, c1, s12, c12 = math.sin(q1), math.cos(q1), math.sin(q12), math.cos(q12)
-    j11, j12, j21, j22 = -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
-    force, effort = pt.arm_force(patient, affected, t, l1 * c1 + l2 * c12, l1 * s1 + l2 * s12,
-                                 j11 * v1 + j12 * v2, j21 * v1 + j22 * v2)
-    # 4. sensors at t + dt
+    vx = (-l1 * s1 - l2 * s12) * v1 - l2 * s12 * v2
+    vy = (l1 * c1 + l2 * c12) * v1 + l2 * c12 * v2
+    force, effort, affected = pt.affected_step(params.patient, affected, effort, t, t - session_t0,
+                                               l1 * c1 + l2 * c12, l1 * s1 + l2 * s12, vx, vy, dt)
+    # 4. sensors at t + dt: encoders, velocity estimate, force of the hand on the handle F − M_0·Ẍ
     n1, n2 = round(q1 / angle), round(q2 / angle)
-    so = state.sensors
+    count1, count2, qd1, qd2 = sensors[:4]
     alpha = 1.0 - exp(-dt / tv)
-    qd1 = so.qd1 + alpha * ((n1 - so.count1) * angle / dt - so.qd1)
-    qd2 = so.qd2 + alpha * ((n2 - so.count2) * angle / dt - so.qd2)
-    dw1, dw2 = (v1 - w1) / dt, (v2 - w2) / dt
-    v12s, v1s = (v1 + v2) * (v1 + v2), v1 * v1
-    ax = j11 * dw1 + j12 * dw2 - l1 * c1 * v1s - l2 * c12 * v12s
-    ay = j21 * dw1 + j22 * dw2 - l1 * s1 * v1s - l2 * s12 * v12s
-    sensors = SensorState(n1, n2, qd1, qd2, force.fx - mx * ax + sigma * noise(),
-                          force.fy - my * ay + sigma * noise(), force.fz + sigma * noise())
-    return SimState(t, state.session_t0, a1, dp1, dp2, affected, force, effort, sensors, tau1, tau2)
+    qd1 += alpha * ((n1 - count1) * angle / dt - qd1)
+    qd2 += alpha * ((n2 - count2) * angle / dt - qd2)
+    fx, fy, fz = force[:3]
+    nx, ny, nz = noise.triple()
+    sensors = SensorState(n1, n2, qd1, qd2, fx - mx * (vx - vx0) / dt + sigma * nx, fy - my * (vy - vy0) / dt + sigma * ny,
+                          fz + sigma * nz)
+    return SimState(t, session_t0, a1, dp1, dp2, affected, force, effort, sensors, tau1, tau2, vx, vy)
 
 
 def reference(params: SimParams, t: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The healthy hand's circle at t in the robot's joints: (q1, q2) rad, (q̇1, q̇2) rad/s."""
+    """The healthy hand's circle at t in the robot's joints: (q1, q2) rad, (q̇1, q̇2) rad/s
+    (``kinematics.inverse`` and ``joint_velocity``, written out: it runs every control period)."""
     x, y, vx, vy = circle(params.patient.task, t)[:4]
     l1, l2 = params.arm.L1, params.arm.L2
-    q1, q2 = kin.inverse(l1, l2, x, y)
-    return (q1, q2), kin.joint_velocity(l1, l2, q1, q2, vx, vy)
+    c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    c2 = -1.0 if c2 < -1.0 else (1.0 if c2 > 1.0 else c2)
+    s2 = math.sqrt(1.0 - c2 * c2)
+    q2 = math.acos(c2)
+    q1 = math.atan2(y, x) - math.atan2(l2 * s2, l1 + l2 * c2)
+    if q1 <= -math.pi:
+        q1 += 2.0 * math.pi
+    elif q1 > math.pi:
+        q1 -= 2.0 * math.pi
+    # J⁻¹ Ẋ with the elbow's Jacobian column from the hand position: J[:, 1] = L2 (−s12, c12)
+    j12, j22 = l1 * math.sin(q1) - y, x - l1 * math.cos(q1)  # = −L2 s12, L2 c12
+    j11, j21 = -y, x
+    det = j11 * j22 - j12 * j21
+    return (q1, q2), ((j22 * vx - j12 * vy) / det, (j11 * vy - j21 * vx) / det)
 
 
 def observe(params: SimParams, state: SimState) -> SimOutputs:

@@ -43,7 +43,7 @@ class CircleTask:
         """Angular speed of the circle, 2π/period (rad/s)."""
         return 2.0 * math.pi / self.period_s
 
-    @property
+    @cached_property
     def steady_from(self) -> float:
         """Time (s) from which the motion is periodic."""
         return self.rest_s + self.ramp_s
@@ -69,8 +69,14 @@ def phase(task: CircleTask, t: float) -> tuple[float, float, float]:
 
 def circle(task: CircleTask, t: float) -> tuple[float, float, float, float, float, float]:
     """Hand position, velocity, acceleration (x, y, vx, vy, ax, ay) in m, m/s, m/s² at time t (s)."""
-    phi, rate, acc = phase(task, t)
     r = task.radius
+    if t >= task.steady_from:  # the usual case, written out: it runs at the physics rate
+        w = task.omega
+        phi = task.start_angle + w * (t - task.rest_s - 0.5 * task.ramp_s)
+        c, s = math.cos(phi), math.sin(phi)
+        rw, rww = r * w, r * w * w
+        return task.center_x + r * c, task.center_y + r * s, -rw * s, rw * c, -rww * c, -rww * s
+    phi, rate, acc = phase(task, t)
     c, s = math.cos(phi), math.sin(phi)
     rr = r * rate * rate
     return (task.center_x + r * c, task.center_y + r * s, -r * rate * s, r * rate * c,

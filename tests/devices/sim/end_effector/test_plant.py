@@ -192,3 +192,19 @@ def test_stops_push_back_and_never_pull():
     for _ in range(2000):  # the elbow driven into its stop at full cylinder torque
         state = pl.advance(p, state, pl.ArmInputs(0.0, 4.8), 1e-3)
     assert 0.0 < state.q2 - p.q2_max < 4.8 / p.stop_stiffness * 1.05
+
+
+def test_circle_task_is_continuous_and_its_derivatives_are_consistent():
+    from devices.sim.end_effector.task import CircleTask, circle, circle_array
+
+    task = CircleTask()
+    t = np.arange(0.0, task.steady_from + task.period_s, 1e-3)
+    scalar = np.array([circle(task, ti) for ti in t])
+    np.testing.assert_allclose(scalar, circle_array(task, t), atol=1e-12)
+    np.testing.assert_allclose(np.hypot(scalar[:, 0] - task.center_x, scalar[:, 1] - task.center_y), task.radius)
+    # velocity and acceleration are the time derivatives (central differences), also across the ramp
+    np.testing.assert_allclose(np.gradient(scalar[:, 0], t)[1:-1], scalar[1:-1, 2], atol=1e-6)
+    np.testing.assert_allclose(np.gradient(scalar[:, 3], t)[1:-1], scalar[1:-1, 5], atol=5e-5)  # jerk steps at the joins
+    assert np.abs(np.diff(scalar[:, 4:], axis=0)).max() < 1e-3  # no acceleration step at rest → ramp → circle
+    speed = np.hypot(scalar[:, 2], scalar[:, 3])
+    assert speed[t > task.steady_from].mean() == pytest.approx(2 * math.pi * task.radius / task.period_s)
