@@ -30,7 +30,7 @@ from devices.sim.end_effector.sim import (Command, SimOutputs, SimParams, advanc
 from devices.sim.patient import emg
 
 EMG_AHEAD_S = 0.2  # s of sEMG synthesised per pair of filter calls
-VELOCITY_MAX = math.pi  # rad/s: over-speed trip of the node while active (the circle peaks at ≈ 0.3 rad/s)
+VELOCITY_MAX = math.pi  # rad/s: over-speed trip of the node while active (the circle's joints peak at ≈ 0.4 rad/s)
 IDLE = Command(0.0, 0.0)
 
 

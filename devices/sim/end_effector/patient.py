@@ -22,7 +22,8 @@ damping of its muscles about the intended point), saturated per axis at ``force_
 
 - K_act = K_h − K_0 = (317, 300) N/m: the healthy arm's active stiffness through the paper's model, so
   that at full strength the arm is as stiff about its intention as the healthy one (K_h ≈ (511, 479));
-  D_act = diag(20, 20) N·s/m (our choice: with ≈ 0.8 kg at the handle, ζ ≈ 0.7 about the intention).
+  D_act = diag(20, 20) N·s/m (our choice: with the 0.56–0.76 kg apparent mass at the handle, at full
+  strength ζ ≈ 0.9 in x and 1.4 in y about the intention — a well damped human "servo").
 - s = strength, following (1 − impairment)·F(t)·p(t) through a first-order lag of 50 ms (muscle activation
   dynamics: effort never steps, also not when a behaviour phase or the session starts). F fatigue with
   effort = p·|sat(F_drive)|/force_max, p participation (``devices.sim.patient.profiles`` helpers).

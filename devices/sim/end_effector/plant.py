@@ -22,7 +22,7 @@ Parameters (Table 1 where the paper gives them; the rest are our assumptions, st
   only, and calls m_i "concentrated masses").
 - endpoint mass (m_x, m_y): the handle with its 3-axis force sensor, 0.25 kg (assumed), plus whatever the
   simulator fixes to it (the patient's arm, see ``sim.py``).
-- viscous joint friction B = diag(0.10, 0.025) N·m·s/rad (assumed: vane seals, one 0.1-scale per size).
+- viscous joint friction B = diag(0.10, 0.025) N·m·s/rad (assumed).
 - joint range (rad): shoulder −30° … 150°, elbow 10° … 160° (the vane cylinders turn 270°; the link
   stops keep the elbow out of the straight-arm singularity and away from folding onto the upper link).
   Beyond a limit a one-sided spring–damper pushes back: 300 N·m/rad, 3 N·m·s/rad, damping only while
@@ -38,9 +38,9 @@ the impulse) — and held exactly where a joint that was at rest stays stuck. Se
 friction splitting and the zero-order hold allow anyway, at half the cost of RK4 (the simulator must run
 many times faster than real time, three of them on two cores): free motion at 2–3 rad/s drifts in energy by
 ≈ 1e-6 relative in 5 s. Stability at dt = 1 ms: the stiffest mode is a joint in its stop,
-ω = √(300 / 0.0135) ≈ 150 rad/s for the elbow with the default handle and arm, ω·dt ≈ 0.15; the
-midpoint rule's slight growth on the imaginary axis, (ω dt)⁴/8 per step, is 1e-3 of what the stop's
-damping (ζ ≈ 0.7) takes out.
+ω = √(300 / 0.0155) ≈ 140 rad/s for the elbow (M22 ≈ 0.0155 kg·m² with the handle and the arm's
+mass), ω·dt ≈ 0.14; the midpoint rule's slight growth on the imaginary axis, (ω dt)⁴/8 per step, is below
+1e-3 of what the stop's damping (ζ ≈ 0.7) takes out.
 
 Scalar ``math``: one step is about ten µs in CPython; the dynamics are evaluated with locals.
 """

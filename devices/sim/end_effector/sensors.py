@@ -5,7 +5,8 @@
   3.14e-4 rad = 0.018° per count. q is the count × its angle.
 - Joint velocity: the encoder's count difference per physics tick through a first-order low-pass with
   ``velocity_time_constant`` = 5 ms (what a drive's velocity estimate does; a bare 1 ms difference
-  would be 0.31 rad/s per count). Lag ≈ 5 ms, ripple ≈ 0.02 rad/s at the circle's joint speeds.
+  would be 0.31 rad/s per count). Lag ≈ 5 ms; error ≈ 0.015 rad/s RMS (0.06 peak) at the circle's
+  joint speeds (up to 0.4 rad/s).
 - 3-axis handle force sensor (A3D46, 0–200 N per axis): the force the hand applies to the handle,
   base frame, z up, plus white noise of ``force_noise_n`` = 0.1 N RMS per axis (0.05 % of its range).
 

@@ -2,8 +2,8 @@
 
 ``advance(params, state, command, dt, noise) -> state`` and ``sim_step(...) -> (outputs, state)``;
 ``observe(params, state)`` gives the sensor readings of a state (the device reads them once per control
-period). Noise comes only from the ``noise`` callable passed in (standard normals): the same seed and the
-same call sequence give the same run.
+period). Noise comes only from the ``noise`` stream passed in (``sensors.NormalStream``, standard normals):
+the same seed and the same call sequence give the same run.
 
 One physics tick, from the state at time t:
 1. each cylinder's pressure difference moves toward the command's (``pneumatic``), torque k_τ·Δp;
