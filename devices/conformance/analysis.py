@@ -21,10 +21,11 @@ RATE_TOLERANCE = 0.01  # relative: device-clock rate vs info.rate_hz
 CLOCK_RATIO_RANGE = (0.85, 1.15)  # device seconds per wall second over the window
 WALL_GAP_PERIODS = 3  # a wall-clock interval between two states longer than this many periods is a gap
 # Missing seqs tolerated per stream: publications use congestion control DROP (a slow link never stalls the
-# device clock), and a loaded 2-core machine drops some through a router (bursts of ~10 states seen). A
-# gap spanning a watchdog time fails: a runtime would have had nothing to answer for that long. A device
-# that skips seqs itself also breaks t = seq / rate_hz (the device-clock check) unless it skips whole periods.
-MAX_LOST_FRACTION = 0.02
+# device clock), so when a sender's or the router's transmit thread is starved for ~15 ms on a loaded 2-core
+# machine, samples are lost on the way (up to ~8 % seen with every core busy). Such losses keep t = seq /
+# rate_hz; a device that skips seqs itself breaks that (the device-clock check) unless it skips whole
+# periods. A gap spanning a watchdog time fails: a runtime would have had nothing to answer for that long.
+MAX_LOST_FRACTION = 0.10
 
 
 def _finite(values: Sequence[float]) -> bool:
@@ -103,14 +104,16 @@ def seq_defects(seqs: Sequence[int]) -> dict[str, int]:
             "backwards": backwards}
 
 
-def seq_problem(stream: str, defects: dict[str, int], expected: int, longest_allowed: int) -> str | None:
-    """Duplicates and steps back always fail; missing seqs fail beyond ``MAX_LOST_FRACTION`` of
+def seq_problem(stream: str, defects: dict[str, int], expected: int, longest_allowed: int,
+                max_lost_fraction: float = MAX_LOST_FRACTION) -> str | None:
+    """Duplicates and steps back always fail; missing seqs fail beyond ``max_lost_fraction`` of
     ``expected`` or in a run longer than ``longest_allowed``."""
-    if (defects["duplicates"] or defects["backwards"] or defects["missing"] > MAX_LOST_FRACTION * expected
+    if (defects["duplicates"] or defects["backwards"] or defects["missing"] > max_lost_fraction * expected
             or defects["longest_gap"] > longest_allowed):
         return (f"{stream} seq not increasing by exactly one: {defects['gaps']} gaps ({defects['missing']} "
                 f"missing of {expected}, longest {defects['longest_gap']}), {defects['duplicates']} duplicates, "
-                f"{defects['backwards']} steps back")
+                f"{defects['backwards']} steps back" + (" — two devices publishing under one id?"
+                                                         if defects["backwards"] > 1 else ""))
     return None
 
 

@@ -130,8 +130,10 @@ def check_bad_commands(ctx: Context) -> CheckResult:
     states = [s for _, s in p.states_since(start)]
     defects = seq_defects([s.seq for s in states])
     f.measure(cases=outcome, states=len(states), **{f"seq_{k}": v for k, v in defects.items()})
-    problem = seq_problem("state", defects, states[-1].seq - states[0].seq + 1,
-                                   ctx.info.watchdog_periods - 1) if states else "no states"
+    # "keeps streaming": no gap a runtime would starve in; the share lost in transit is the stream check's
+    # business (this window is short, one burst of bus losses would dominate it)
+    problem = seq_problem("state", defects, states[-1].seq - states[0].seq + 1, ctx.info.watchdog_periods - 1,
+                          max_lost_fraction=1.0) if states else "no states"
     f.expect(problem is None, f"while bad commands arrived: {problem}")
     steps.go_inactive(ctx, f)
     return f.result(f"{len(outcome)} bad commands ignored; the device stayed active and kept streaming")

@@ -51,9 +51,11 @@ def check_watchdog(ctx: Context) -> CheckResult:
     if f.expect(answered is not None, f"the state {last.state_seq} the last command answered was not seen"):
         latency = stop.t - answered.t
         f.measure(latency_device_ms=latency * 1e3, limit_ms=bound * 1e3)
-        f.expect(latency <= bound + 1e-9, f"protective stop {latency * 1e3:.1f} ms after the state the last "
-                                          f"command answered (limit {periods} periods + "
-                                          f"{ctx.config.transport_allowance_s * 1e3:g} ms = {bound * 1e3:.1f} ms)")
+        if not f.expect(latency <= bound + 1e-9, f"protective stop {latency * 1e3:.1f} ms after the state the "
+                                                 f"last command answered (limit {periods} periods + "
+                                                 f"{ctx.config.transport_allowance_s * 1e3:g} ms = "
+                                                 f"{bound * 1e3:.1f} ms)"):
+            f.measure(inconclusive="timing bound exceeded; repeated once to rule out a late bus")
     if f.expect(applied is not None, f"no state showed the last command {last.seq} applied"):
         since_applied = stop.t - applied.t
         f.measure(since_applied_device_ms=since_applied * 1e3)

@@ -68,6 +68,7 @@ class Probe:
         self._cond = threading.Condition()
         self._next_seq = 1
         self._responding = False
+        self.responding_log: list[tuple[float, bool]] = []  # (wall s, responder on) at every switch
         self._final: PayloadBuilder | None = None
         self._final_sent: Sent | None = None
 
@@ -117,7 +118,8 @@ class Probe:
         final = self._final
         if final is not None:
             payload = final(seq, state.seq)
-            self._final, self._responding = None, False
+            self._final = None
+            self._switch_locked(False)
         else:
             payload = self.command(seq, state.seq)
         self._publisher.put(payload)
@@ -247,10 +249,15 @@ class Probe:
         self._publisher.put(payload)
         return time.perf_counter()
 
+    def _switch_locked(self, on: bool) -> None:
+        if on != self._responding:
+            self.responding_log.append((time.perf_counter(), on))
+        self._responding = on
+
     def respond(self, on: bool = True) -> Sent | None:
         """Turn the responder on or off; return the last command it sent (None before any)."""
         with self._cond:
-            self._responding = on
+            self._switch_locked(on)
             self._final = None
             return self.sent[-1] if self.sent else None
 
@@ -259,6 +266,24 @@ class Probe:
         with self._cond:
             self._final_sent = None
             self._final = build
+            self._switch_locked(True)
+
+    def responding_at(self, wall: float) -> bool:
+        """Whether the responder was on at wall time ``wall`` (s)."""
+        with self._cond:
+            on = False
+            for switched, state in self.responding_log:
+                if switched > wall:
+                    break
+                on = state
+            return on
+
+    def device_time_at(self, wall: float, window_s: float = 1.0) -> float | None:
+        """Estimate of the device clock (s) at wall time ``wall``: the states received in the ``window_s``
+        before it give the offset wall − t of the fastest delivery (the others were delayed on the way)."""
+        with self._cond:
+            offsets = [w - s.t for w, s in self.states if wall - window_s <= w <= wall]
+        return wall - min(offsets) if offsets else None
 
     def wait_final(self, timeout: float) -> Sent | None:
         """The command ``respond_finally`` sent, once it is out."""

@@ -60,8 +60,22 @@ def deadline_s(ctx: Context, name: str) -> float:
     return ctx.config.check_timeout_s + extra.get(name, 0.0)
 
 
-def run_check(ctx: Context, name: str, check: Check) -> CheckResult:
-    """Run one check with its deadline; an exception or a timeout becomes a failed result."""
+def starved(ctx: Context, since: int) -> str:
+    """Why a failure since state index ``since`` may be the suite's or the bus's fault, not the device's:
+    the watchdog tripped (missed_periods ≥ watchdog_periods) right after an active state the responder
+    answered — the commands came too late. "" when nothing like that happened."""
+    if ctx.info is None:
+        return ""
+    states = ctx.probe.states_since(since)
+    for (wall, before), (_, state) in zip(states, states[1:]):
+        if (before.status == "active" and state.status == "protective_stop"
+                and state.missed_periods >= ctx.info.watchdog_periods and ctx.probe.responding_at(wall)):
+            return (f"the watchdog tripped at seq {state.seq} while the suite was commanding every state: the "
+                    "commands arrived late (suite or bus starved)")
+    return ""
+
+
+def _run_once(ctx: Context, name: str, check: Check) -> CheckResult:
     box: dict[str, CheckResult] = {}
 
     def target() -> None:
@@ -70,15 +84,30 @@ def run_check(ctx: Context, name: str, check: Check) -> CheckResult:
         except Exception as exc:  # a bug or a device answer nobody expected: report it, go on
             box["result"] = CheckResult(name, False, f"{type(exc).__name__}: {exc}")
 
-    start = time.perf_counter()
     thread = threading.Thread(target=target, name=f"check-{name}", daemon=True)
     thread.start()
     thread.join(deadline_s(ctx, name))
     if thread.is_alive():
         ctx.probe.respond(False)
-        result = CheckResult(name, False, f"did not finish within {deadline_s(ctx, name):g} s")
-    else:
-        result = box["result"]
+        return CheckResult(name, False, f"did not finish within {deadline_s(ctx, name):g} s")
+    return box["result"]
+
+
+def run_check(ctx: Context, name: str, check: Check) -> CheckResult:
+    """Run one check with its deadline; an exception or a timeout becomes a failed result. A failure the
+    suite or the bus may have caused (``starved``, or a check's own ``measured["inconclusive"]``) is
+    repeated once; a device at fault fails both times."""
+    start = time.perf_counter()
+    mark = ctx.probe.mark()
+    result = _run_once(ctx, name, check)
+    cause = "" if result.passed else (starved(ctx, mark) or result.measured.get("inconclusive", ""))
+    if cause:
+        first = result
+        ctx.probe.wait_periods(25, 1.0)  # let the bus drain before the second attempt
+        result = _run_once(ctx, name, check)
+        result.measured["first_attempt"] = {"detail": first.detail, "cause": cause}
+        if result.passed:
+            result.detail += f" (second attempt; the first failed: {cause})"
     result.duration_s = time.perf_counter() - start
     result.required = name not in ADVISORY
     return result

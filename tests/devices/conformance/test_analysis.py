@@ -80,10 +80,12 @@ def test_a_gap_as_long_as_the_watchdog_fails():
 
 
 def test_a_device_that_skips_seqs_breaks_its_clock_and_fails():
-    result = analyze_states(stream(seq_of=lambda k: k + k // 25), make_info())
+    result = analyze_states(stream(seq_of=lambda k: k + k // 25), make_info())  # 4 %: a loss rate tolerated
     assert not result.passed
-    assert any("seq not increasing by exactly one" in p for p in result.problems)
-    assert any("strays" in p for p in result.problems)
+    assert "rate on the device clock 520.00 Hz" in result.detail
+    assert any("device clock t strays 80.00 ms from seq / rate_hz" in p for p in result.problems)
+    many = analyze_states(stream(seq_of=lambda k: k + k // 5), make_info())  # 20 %
+    assert any("state seq not increasing by exactly one" in p for p in many.problems)
 
 
 def test_duplicates_and_a_clock_at_the_wrong_rate_fail():
@@ -137,3 +139,10 @@ def test_advisory_failures_warn_and_do_not_fail_the_run_unless_strict():
     assert "WARN" in table(results) and "1 advisory failed" in table(results)
     data = report("dev-1", results, measured_nan=math.nan)
     assert data["passed"] and data["warnings"] == ["b"] and data["measured_nan"] is None
+
+
+def test_two_devices_under_one_id_are_suspected():
+    a, b = stream(n=400), stream(n=400, seq_of=lambda k: k + 5000, t_of=lambda k: 10.0 + k / RATE)
+    mixed = [x for pair in zip(a, b) for x in pair]
+    result = analyze_states(mixed, make_info(), min_window_s=0.5)
+    assert not result.passed and "two devices publishing under one id?" in result.detail
