@@ -9,10 +9,11 @@ sEMG: 8 raw channels at 1 kHz, the healthy arm's four muscles then the affected 
 (``sim.CHANNELS``). The healthy activities are a function of time; the affected arm's are its strength
 (recorded at every physics tick, closed loop) times the healthy pattern of its delayed intention. The
 synthesis (``devices.sim.patient.emg.step``) is x = K·band·a + noise + hum, linear in the activation a with
-the random draws fixed; so it runs ahead in 0.2 s chunks (one filter call per chunk instead of one per
+the random draws fixed; so it runs ahead in 0.5 s chunks (one filter call per chunk instead of one per
 20 ms block) twice with the same generator and filter state, at a = 1 and at a = 0, and a due sample is
-x = x₀ + a·(x₁ − x₀) — exactly what ``emg.step`` gives at activation a. The same run gives the same
-samples for any block size.
+x = x₀ + a·(x₁ − x₀) — exactly what ``emg.step`` gives at activation a (the healthy channels' samples are
+final when synthesised, the affected ones are mixed when due). The same run gives the same samples for
+any block size.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from devices.sim.end_effector.sim import (Command, SimOutputs, SimParams, advanc
                                           reference, start_session)
 from devices.sim.patient import emg
 
-EMG_AHEAD_S = 0.2  # s of sEMG synthesised per pair of filter calls
+EMG_AHEAD_S = 0.5  # s of sEMG synthesised per pair of filter calls
 VELOCITY_MAX = math.pi  # rad/s: over-speed trip of the node while active (the circle's joints peak at ≈ 0.4 rad/s)
 IDLE = Command(0.0, 0.0)
 
@@ -45,9 +46,11 @@ class EndEffectorDevice(DeviceModel):
         self.emg_rng = np.random.default_rng(emg_seq)
         self.emg_state = emg.initial_state(self.params.emg, self.emg_rng)
         n_ch = len(self.params.emg.channels)
-        self._emg_floor = np.empty((0, n_ch))  # x₀: synthesised at activation 0, not yet due (samples, channels)
-        self._emg_span = np.empty((0, n_ch))  # x₁ − x₀
-        self._emg_pattern = np.empty((0, n_ch))  # healthy P_h(t) and P_h(t − delay) of those samples
+        # synthesised, not yet due (samples, channels): the healthy channels final, the affected ones at
+        # activation 0 (x₀), their span x₁ − x₀ and the healthy pattern of the delayed intention P_h(t − delay)
+        self._emg_floor = np.empty((0, n_ch))
+        self._emg_span = np.empty((0, n_ch // 2))
+        self._emg_pattern = np.empty((0, n_ch // 2))
         self._actuation: Actuation | None = None
         self._command = IDLE
         self._emg_rate = self.params.emg.rate_hz
@@ -133,10 +136,10 @@ class EndEffectorDevice(DeviceModel):
         if len(self._emg_floor) < n:
             self._synthesise_emg(max(n - len(self._emg_floor), int(round(EMG_AHEAD_S * rate))))
         start = self._emg_emitted
-        activation = self._emg_pattern[:n].copy()
-        activation[:, 4:] *= self._strengths(start, n)[:, None]
-        np.clip(activation, 0.0, 1.0, out=activation)
-        samples = self._emg_floor[:n] + activation * self._emg_span[:n]
+        # activities in [0, 1] by construction: the pattern is, and the strength (1 − impairment)·F·p lagged
+        activation = self._emg_pattern[:n] * self._strengths(start, n)[:, None]
+        samples = self._emg_floor[:n].copy()
+        samples[:, 4:] += activation * self._emg_span[:n]
         self._emg_floor, self._emg_span = self._emg_floor[n:], self._emg_span[n:]
         self._emg_pattern = self._emg_pattern[n:]
         self._emg_emitted += n
@@ -152,10 +155,11 @@ class EndEffectorDevice(DeviceModel):
         floor, self.emg_state = emg.step(p.emg, self.emg_state, np.zeros((n, n_ch)), self.emg_rng)
         start = self._emg_emitted + len(self._emg_floor)
         times = (start + np.arange(n)) / p.emg.rate_hz
-        pattern = np.hstack([p.healthy.at(times), p.healthy.at(times - p.patient.affected.delay_s)])
+        span = full - floor
+        floor[:, :4] += p.healthy.at(times) * span[:, :4]  # the healthy arm: final samples
         self._emg_floor = np.concatenate([self._emg_floor, floor])
-        self._emg_span = np.concatenate([self._emg_span, full - floor])
-        self._emg_pattern = np.concatenate([self._emg_pattern, pattern])
+        self._emg_span = np.concatenate([self._emg_span, span[:, 4:]])
+        self._emg_pattern = np.concatenate([self._emg_pattern, p.healthy.at(times - p.patient.affected.delay_s)])
 
     def _strengths(self, start: int, n: int) -> np.ndarray:
         """The affected arm's strength at samples start … start + n − 1 (from the per-tick record), and the

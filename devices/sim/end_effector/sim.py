@@ -10,8 +10,12 @@ One physics tick, from the state at time t:
 2. the arm integrates over dt with those torques and the patient's force F_arm(t) held (``plant``). The
    patient's arm mass M_0 = diag(0.21, 0.15) kg moves with the handle: it is part of the plant's endpoint
    mass (handle 0.25 kg + M_0 → diag(0.46, 0.40) kg), and F_arm is the rest of the arm's force;
-3. the patient's state (fatigue, strength lag) advances, and its force at t + dt is computed from the new
-   handle position and velocity (``patient.affected_step``);
+3. every ``patient_period_s`` (2 ms, 500 Hz) the patient's state (fatigue, strength lag) advances and its
+   force at t + dt is computed from the new handle position and velocity (``patient.affected_step``);
+   in between it is held. Human motor control and the arm's passive impedance have bandwidths of a few
+   Hz — the fastest term, the intrinsic damping B_0 = 25 N·s/m on the ≈ 0.56 kg at the handle, has a rate of
+   45 s⁻¹, i.e. 0.09 per update, and the stiffness ω ≈ 30 rad/s, 0.06 rad per update — so the physics
+   at 1 kHz gains nothing from a faster patient, which is a quarter of the cost of a tick;
 4. the sensors sample t + dt: encoders, velocity estimates, and the handle force sensor, which sits
    between the hand and the handle and so reads F_arm − M_0·Ẍ (Ẍ the handle's mean acceleration over
    the step, ΔẊ/dt), plus noise. In steady motion that is the patient's force; when the robot sticks,
@@ -54,6 +58,11 @@ class SimParams:
     handle_mass: float = HANDLE_MASS
     profile: str = "custom"
     schedule: str = "custom"
+    patient_period_s: float = 0.002
+
+    def __post_init__(self) -> None:
+        if not self.patient_period_s > 0:
+            raise ValueError(f"patient_period_s = {self.patient_period_s} must be positive")
 
     @property
     def torque_max(self) -> tuple[float, float]:
@@ -82,8 +91,9 @@ class SimState(NamedTuple):
 
     t: device time (s); session_t0: device time of the activation that started the session (s);
     arm: joints; dp1, dp2: cylinder pressure differences (MPa); affected: the patient's arm; force: its
-    force on the handle at t; effort: of its drive at t; sensors: the readings at t; tau1, tau2: cylinder
-    torques applied over the last step (N·m); vx, vy: the handle's velocity at t (m/s).
+    force on the handle, held since its last update; effort: of its drive then; sensors: the readings at t;
+    tau1, tau2: cylinder torques applied over the last step (N·m); vx, vy: the handle's velocity at t
+    (m/s); patient_t: device time of the patient's last update (s).
     """
 
     t: float
@@ -99,6 +109,7 @@ class SimState(NamedTuple):
     tau2: float = 0.0
     vx: float = 0.0
     vy: float = 0.0
+    patient_t: float = 0.0
 
     @property
     def session_time(self) -> float:
@@ -160,7 +171,7 @@ def advance(params: SimParams, state: SimState, command: Command, dt: float, noi
 
     Written with locals from ``SimParams.constants`` and tuple unpacking: it runs at the physics rate."""
     (k1, ps1, g1, tc1, k2, ps2, g2, tc2, l1, l2, angle, tv, sigma, mx, my) = params.constants
-    t, session_t0, a0, dp1, dp2, affected, force, effort, sensors, _, _, vx0, vy0 = state
+    t, session_t0, a0, dp1, dp2, affected, force, effort, sensors, _, _, vx0, vy0, patient_t = state
     exp = math.exp
     w1, w2 = a0.w1, a0.w2
     # 1. cylinders (pneumatic.advance written out): Δp → its set-point, compressed by the vane's motion
@@ -175,14 +186,17 @@ def advance(params: SimParams, state: SimState, command: Command, dt: float, noi
     # 2. arm, the patient's force held over the step
     a1 = pl.advance_with_friction(params.arm, a0, pl.ArmInputs(tau1, tau2, force[0], force[1]), dt)[0]
     t += dt
-    # 3. patient at t + dt
+    # 3. the patient at t + dt, when its update is due
     q1, q2, v1, v2 = a1
     q12 = q1 + q2
     s1, c1, s12, c12 = math.sin(q1), math.cos(q1), math.sin(q12), math.cos(q12)
     vx = (-l1 * s1 - l2 * s12) * v1 - l2 * s12 * v2
     vy = (l1 * c1 + l2 * c12) * v1 + l2 * c12 * v2
-    force, effort, affected = pt.affected_step(params.patient, affected, effort, t, t - session_t0,
-                                               l1 * c1 + l2 * c12, l1 * s1 + l2 * s12, vx, vy, dt)
+    elapsed = t - patient_t
+    if elapsed >= params.patient_period_s - 1e-9:
+        force, effort, affected = pt.affected_step(params.patient, affected, effort, t, t - session_t0,
+                                                   l1 * c1 + l2 * c12, l1 * s1 + l2 * s12, vx, vy, elapsed)
+        patient_t = t
     # 4. sensors at t + dt: encoders, velocity estimate, force of the hand on the handle F − M_0·Ẍ
     n1, n2 = round(q1 / angle), round(q2 / angle)
     count1, count2, qd1, qd2 = sensors[:4]
@@ -193,7 +207,7 @@ def advance(params: SimParams, state: SimState, command: Command, dt: float, noi
     nx, ny, nz = noise.triple()
     sensors = SensorState(n1, n2, qd1, qd2, fx - mx * (vx - vx0) / dt + sigma * nx, fy - my * (vy - vy0) / dt + sigma * ny,
                           fz + sigma * nz)
-    return SimState(t, session_t0, a1, dp1, dp2, affected, force, effort, sensors, tau1, tau2, vx, vy)
+    return SimState(t, session_t0, a1, dp1, dp2, affected, force, effort, sensors, tau1, tau2, vx, vy, patient_t)
 
 
 def reference(params: SimParams, t: float) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -190,18 +190,19 @@ def test_activation_restarts_the_schedule_and_rests_the_arm_without_a_sensor_jum
     assert device.state.affected.fatigue < 1.0
     strength = device.state.affected.strength
     assert strength > 0.1
-    before = device.outputs
+    before, effort_before = device.outputs, device.state.effort
     device.on_activate()
     after = device.outputs
     assert device.state.session_time == 0.0 and device.state.affected.fatigue == 1.0
     assert after.q == before.q and after.force == before.force and after.ref_q == before.ref_q
     trace = run(device, 1.0, every=1)
     # the passive phase starts: the strength falls through the 50 ms activation lag, not in one step …
-    assert trace[49].strength == pytest.approx(strength * math.exp(-1.0), rel=0.05)
-    # … so the patient's force moves by at most a few tenths of a newton per tick, where a step of the
-    # strength would have moved it by strength × its drive (newtons)
+    assert trace[49].strength == pytest.approx(strength * math.exp(-1.0), rel=0.1)
+    # … so the patient's force moves by a few tenths of a newton per update (every 2 ms), where a step of
+    # the strength would have moved it at once by strength × its drive
+    sudden = strength * device.params.patient.affected.force_max * effort_before
     steps = np.abs(np.diff([o.arm_force[:2] for o in [after] + trace], axis=0)).max()
-    assert steps < 0.25
+    assert sudden > 3.0 and steps < 0.1 * sudden
 
 
 def test_build_honours_options_and_refuses_unknown_ones():
@@ -261,3 +262,11 @@ def test_every_profile_runs_in_a_device_node(profile):
     values = [*o.q, *o.qd, *o.force, *o.ref_q, *o.ref_qd, *o.cylinder_torque]
     assert all(math.isfinite(v) for v in values)
     assert sum(key.endswith("/emg") for key in messages) == int(5.0 * 1000 / 20)
+
+
+def test_patient_updates_at_500_hz_and_holds_its_force_in_between():
+    device = EndEffectorDevice(make_params("moderate", device_params={"force_noise_n": 0.0}), seed=16)
+    forces = [o.arm_force for o in run(device, 0.2, every=1)]
+    changed = [i for i in range(1, len(forces)) if forces[i] != forces[i - 1]]
+    assert len(changed) == pytest.approx(len(forces) / 2, abs=1)
+    assert all(i % 2 == changed[0] % 2 for i in changed)
