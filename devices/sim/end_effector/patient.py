@@ -39,6 +39,7 @@ damping of its muscles about the intended point), saturated per axis at ``force_
 - sEMG: activities s·P_h(t − delay) (:mod:`muscles`): its model stiffness K_0 + s·K_act matches its
   mechanics, so K_d = K_endh − K_enda = (1 − s)·K_act is what the arm lacks.
 
+The simulator updates the affected arm every 2 ms and holds its force in between (``sim.py``).
 More impairment → less force and more lag → larger tracking error with no robot torque (tested).
 """
 

@@ -101,14 +101,19 @@ def test_reference_is_the_healthy_hands_circle_in_joint_space():
     params = make_params()
     device = EndEffectorDevice(params, seed=0)
     task = params.patient.task
-    previous = None
+    q, qd, target = [], [], []
     for _ in range(7000):
         device.step(IDLE, DT)
-        q, qd = device.reference()
-        assert kin.forward(params.arm.L1, params.arm.L2, *q) == pytest.approx(circle(task, device.state.t)[:2], abs=1e-12)
-        if previous is not None:  # the joint velocity is the derivative of the joint angles
-            np.testing.assert_allclose(qd, (np.array(q) - previous[0]) / DT, atol=2e-3)
-        previous = (np.array(q), qd)
+        a, b = device.reference()
+        q.append(a)
+        qd.append(b)
+        target.append(circle(task, device.state.t)[:2])
+    q, qd = np.array(q), np.array(qd)
+    hand = np.array([kin.forward(params.arm.L1, params.arm.L2, *angles) for angles in q])
+    np.testing.assert_allclose(hand, target, atol=1e-12)
+    # the joint velocity is the derivative of the joint angles
+    np.testing.assert_allclose(qd[1:-1], np.gradient(q, DT, axis=0)[1:-1], atol=2e-4)
+    assert np.abs(qd).max() > 0.2
 
 
 def test_same_seed_same_run_other_seed_other_noise():
@@ -270,3 +275,34 @@ def test_patient_updates_at_500_hz_and_holds_its_force_in_between():
     changed = [i for i in range(1, len(forces)) if forces[i] != forces[i - 1]]
     assert len(changed) == pytest.approx(len(forces) / 2, abs=1)
     assert all(i % 2 == changed[0] % 2 for i in changed)
+
+
+def test_stiffness_from_the_conditioned_semg_is_the_healthy_arms_and_the_affected_arm_lacks_more_when_weaker():
+    """End to end: raw sEMG → the runtime's conditioning (band-pass, rectify, 4 Hz low-pass, MVC from
+    describe()) → the paper's model (computed here): K_endh ≈ (511, 479) N/m; K_d = K_endh − K_enda grows
+    as (1 − s)·K_act with the impairment."""
+    from controllers.emg.pipeline import envelope
+
+    t_f = np.array([[0.306, 0.152, -0.185, 0.651], [0.876, -0.319, 0.583, -0.582]])  # the paper's values
+    t_c = np.array([[293.8, 494.4, -217.8, -390.1], [327.2, 583.5, -353.1, -496.3]])
+    n_f = np.eye(4) - np.linalg.pinv(t_f) @ t_f
+
+    def stiffness(u):
+        return np.array([194.1, 178.3]) + u @ n_f.T @ t_c.T
+
+    lacks = {}
+    for profile in ("healthy", "severe"):
+        device = EndEffectorDevice(make_params(profile), seed=2)
+        mvc = np.array(device.describe().extra["emg_mvc_mV"])[:, None]
+        blocks = []
+        for _ in range(12100):
+            device.step(IDLE, DT)
+            blocks += [b for _, b in device.read_emg(20)]
+        # one whole circle (4 … 12 s): the envelope's lag and its clipping at 1 bias the estimate with the phase
+        u = np.clip(envelope(np.hstack(blocks), 1000.0) / mvc, 0.0, 1.0)[:, 4000:12000]
+        k_h, k_a = stiffness(u[:4].T).mean(axis=0), stiffness(u[4:].T).mean(axis=0)
+        assert k_h == pytest.approx([511.0, 479.0], rel=0.03)
+        lacks[profile] = k_h - k_a
+        k_act = np.array(device.params.patient.active_stiffness)
+        np.testing.assert_allclose(lacks[profile], (1.0 - device.state.affected.strength) * k_act, atol=25.0)
+    assert np.all(lacks["healthy"] < 15.0) and np.all(lacks["severe"] > 200.0)
