@@ -51,7 +51,7 @@ def check_lifecycle(ctx: Context) -> CheckResult:
         first_shown.setdefault(s.last_command_seq, s.seq)
     lags = [first_shown[c.seq] - c.state_seq for c in sent if c.seq in first_shown]
     f.measure(commands_sent=len(sent), commands_applied=len(applied), active_states=len(active),
-              apply_lag_periods_p50=statistics.median(lags) if lags else None,
+              apply_lag_periods_p50=float(statistics.median(lags)) if lags else None,
               apply_lag_periods_max=max(lags) if lags else None,
               missed_periods_max=max((s.missed_periods for s in active[5:]), default=None))
     f.expect(len(sent) > 0, "the device never reported active, so no command was sent")

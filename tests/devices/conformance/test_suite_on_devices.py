@@ -78,7 +78,7 @@ def test_broken_devices_fail_and_the_failing_check_is_named(bus):
     assert seq.returncode == 1, seq.explain()
     assert seq.report["failed_checks"] == ["state_stream"], seq.explain()
     problems = seq.check("state_stream")["problems"]  # 4 % skipped: seq outruns the device clock
-    assert any(p.startswith("rate on the device clock 520.") for p in problems), problems
+    assert any(p.startswith("rate on the device clock 52") and "info says 500 Hz" in p for p in problems), problems
     assert any("strays" in p and "from seq / rate_hz" in p for p in problems), problems
     assert [c["name"] for c in seq.report["checks"]] == ["info", "state_stream", "final_state"]
 
