@@ -9,7 +9,7 @@ sEMG: 8 raw channels at 1 kHz, the healthy arm's four muscles then the affected 
 (``sim.CHANNELS``). The healthy activities are a function of time; the affected arm's are its strength
 (recorded at every physics tick, closed loop) times the healthy pattern of its delayed intention. The
 synthesis (``devices.sim.patient.emg.step``) is x = K·band·a + noise + hum, linear in the activation a with
-the random draws fixed; so it runs ahead in 0.5 s chunks (one filter call per chunk instead of one per
+the random draws fixed; so it runs ahead in 0.2 s chunks (one filter call per chunk instead of one per
 20 ms block) twice with the same generator and filter state, at a = 1 and at a = 0, and a due sample is
 x = x₀ + a·(x₁ − x₀) — exactly what ``emg.step`` gives at activation a (the healthy channels' samples are
 final when synthesised, the affected ones are mixed when due). The same run gives the same samples for
@@ -30,7 +30,7 @@ from devices.sim.end_effector.sim import (Command, SimOutputs, SimParams, advanc
                                           reference, start_session)
 from devices.sim.patient import emg
 
-EMG_AHEAD_S = 0.5  # s of sEMG synthesised per pair of filter calls
+EMG_AHEAD_S = 0.2  # s of sEMG synthesised per pair of filter calls (a longer chunk makes that tick too long: ≈ 2 ms at 0.5 s)
 VELOCITY_MAX = math.pi  # rad/s: over-speed trip of the node while active (the circle's joints peak at ≈ 0.4 rad/s)
 IDLE = Command(0.0, 0.0)
 
