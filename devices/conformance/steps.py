@@ -62,7 +62,11 @@ def go_inactive(ctx: Context, f: Findings) -> DeviceState | None:
     before the suite started (a runtime may be driving it)."""
     p = ctx.probe
     p.respond(False)
-    if p.states and p.states[0][1].status == "active":
+    first = p.wait_state(lambda s: True, ctx.config.status_timeout_s, since=0)  # the status before the suite acted
+    if first is None:
+        f.fail(f"no state received within {ctx.config.status_timeout_s:g} s")
+        return None
+    if first[2].status == "active":
         f.fail("the device was active when the suite started (a runtime may be driving it): stop it first")
         return None
     mark = p.mark()

@@ -51,6 +51,12 @@ class SuiteRun:
         return f"exit {self.returncode}\n{self.stdout}\n{self.stderr[-2000:]}"
 
 
+@dataclass(frozen=True)
+class SuiteProcess:
+    proc: subprocess.Popen
+    report_path: Path
+
+
 class Bus:
     """A router on a free port; starts device processes and suite runs against it."""
 
@@ -59,12 +65,13 @@ class Bus:
         self.port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
         self.children: list[subprocess.Popen] = []
-        self.router = self._spawn("router", [sys.executable, "-m", "devices.protocol.router", "--listen", self.endpoint])
+        self.router = self._spawn("router", [sys.executable, "-m", "devices.protocol.router",
+                                             "--listen", self.endpoint])
         _wait_listening(self.port, self.router)
 
     def _spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
-        log = (self.tmp / f"{name}.log").open("w")
-        proc = subprocess.Popen(cmd, cwd=REPO, env=ENV, stdout=subprocess.DEVNULL, stderr=log)
+        with (self.tmp / f"{name}.log").open("w") as log:  # the child keeps its own descriptor
+            proc = subprocess.Popen(cmd, cwd=REPO, env=ENV, stdout=subprocess.DEVNULL, stderr=log)
         self.children.append(proc)
         return proc
 
@@ -76,25 +83,21 @@ class Bus:
         return self._spawn(device_id, [sys.executable, "-m", "tests.devices.conformance.broken_device", flaw,
                                        "--id", device_id, "--connect", self.endpoint, "--mode", "client"])
 
-    def suite(self, device_id: str, *extra: str, endpoint_args: tuple[str, ...] | None = None,
-              wait_s: float = 30.0) -> subprocess.Popen:
-        """Start ``python -m devices.conformance`` (finish it with :meth:`result`)."""
+    def suite(self, device_id: str, *extra: str, wait_s: float = 30.0) -> SuiteProcess:
+        """Start ``python -m devices.conformance`` as a client of the router (finish it with :meth:`result`)."""
         report = self.tmp / f"{device_id}.json"
         report.unlink(missing_ok=True)
-        args = endpoint_args if endpoint_args is not None else ("--connect", self.endpoint, "--mode", "client")
-        proc = subprocess.Popen([sys.executable, "-m", "devices.conformance", device_id, *args,
-                                 "--json", str(report), "--wait-s", str(wait_s), *extra], cwd=REPO, env=ENV,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        proc.report_path = report  # type: ignore[attr-defined]
+        proc = subprocess.Popen([sys.executable, "-m", "devices.conformance", device_id, "--connect", self.endpoint,
+                                 "--mode", "client", "--json", str(report), "--wait-s", str(wait_s), *extra],
+                                cwd=REPO, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.children.append(proc)
-        return proc
+        return SuiteProcess(proc, report)
 
     @staticmethod
-    def result(proc: subprocess.Popen, timeout: float = 60.0) -> SuiteRun:
-        stdout, stderr = proc.communicate(timeout=timeout)
-        path: Path = proc.report_path  # type: ignore[attr-defined]
-        report = json.loads(path.read_text()) if path.exists() else {}
-        return SuiteRun(proc.returncode, stdout, stderr, report)
+    def result(run: SuiteProcess, timeout: float = 60.0) -> SuiteRun:
+        stdout, stderr = run.proc.communicate(timeout=timeout)
+        report = json.loads(run.report_path.read_text()) if run.report_path.exists() else {}
+        return SuiteRun(run.proc.returncode, stdout, stderr, report)
 
     def run(self, device_id: str, *extra: str, **kwargs) -> SuiteRun:
         return self.result(self.suite(device_id, *extra, **kwargs))
