@@ -88,6 +88,9 @@ class EndEffectorDevice(DeviceModel):
                 "interaction": {"fields": ["Fx", "Fy", "Fz"], "unit": "N",
                                 "meaning": "force of the patient's hand on the handle, robot base frame, z up"},
                 "emg_mvc_mV": [mvc] * len(p.emg.channels),  # per channel, in emg_channels order
+                # the same full activation seen by the Mapping paper's moving-RMS envelope (band-passed
+                # signal's RMS σ; the rectified low-pass envelope above is σ·√(2/π))
+                "emg_mvc_rms_mV": [mvc / math.sqrt(2.0 / math.pi)] * len(p.emg.channels),
                 "muscles": list(muscles.MUSCLES),
                 "T_F": [list(row) for row in muscles.T_F],
                 "T_c": [list(row) for row in muscles.T_C],

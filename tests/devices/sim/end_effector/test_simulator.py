@@ -246,6 +246,7 @@ def test_describe_gives_what_the_controllers_need():
     assert extra["task"]["radius_m"] == 0.07 and extra["task"]["period_s"] == 8.0
     assert extra["T_F"][0] == [0.306, 0.152, -0.185, 0.651] and extra["K_end0"] == [194.1, 178.3]
     assert len(extra["emg_mvc_mV"]) == 8 and extra["seed"] == 2 and extra["interaction"]["unit"] == "N"
+    assert extra["emg_mvc_rms_mV"][0] == pytest.approx(extra["emg_mvc_mV"][0] * math.sqrt(math.pi / 2))
     assert extra["healthy_stiffness_model"][0] > extra["healthy_stiffness_model"][1]
 
 
@@ -306,3 +307,31 @@ def test_stiffness_from_the_conditioned_semg_is_the_healthy_arms_and_the_affecte
         k_act = np.array(device.params.patient.active_stiffness)
         np.testing.assert_allclose(lacks[profile], (1.0 - device.state.affected.strength) * k_act, atol=25.0)
     assert np.all(lacks["healthy"] < 15.0) and np.all(lacks["severe"] > 200.0)
+
+
+def test_a_joint_pid_drives_the_arm_round_the_circle_like_the_papers_passive_training():
+    """Not a controller test: a plain joint PID on the encoders (500 Hz, torques through the cylinders) is
+    enough to draw the circle with a flaccid arm to a few mm with torques of the paper's size (passive
+    training: ≈ 3 N·m upper arm, ≈ 1.5 N·m forearm, errors 2.13 / 3.05 mm); an active arm needs less."""
+    kp, kd, ki = np.array([80.0, 40.0]), np.array([4.0, 1.5]), np.array([150.0, 80.0])
+    results = {}
+    for profile in ("flaccid", "healthy"):
+        device = EndEffectorDevice(make_params(profile), seed=1)
+        integral, errors, torques = np.zeros(2), [], []
+        for k in range(6000):
+            m = device.measure()
+            q_ref, qd_ref = map(np.array, device.reference())
+            integral += (q_ref - np.array(m.q)) * 0.002
+            tau = kp * (q_ref - np.array(m.q)) + kd * (qd_ref - np.array(m.qd)) + ki * integral
+            actuation = Actuation(motor_torque=tuple(np.clip(tau, [-12.0, -4.8], [12.0, 4.8])), compliant=False)
+            device.step(actuation, DT)
+            device.step(actuation, DT)
+            if k > 2500:
+                o = device.outputs
+                errors.append(np.abs(np.subtract(o.target, o.handle)))
+                torques.append(np.abs(o.cylinder_torque))
+        results[profile] = (np.mean(errors, axis=0), np.mean(torques, axis=0))
+    error, torque = results["flaccid"]
+    assert np.all(error < 0.006)
+    assert 1.0 < torque[0] < 4.5 and 0.5 < torque[1] < 3.0
+    assert np.all(results["healthy"][1] < 0.6 * torque)
