@@ -172,8 +172,11 @@ class DeviceNode:
                 self.drops.record("wrong_dof", f"{name} has {len(values)} values for {self.dof} DOF")
                 return
         with self._lock:
-            self._pending = command
             self.stats["received"] += 1
+            if self._pending is not None and self._pending.protective_stop and not command.protective_stop:
+                self.stats["after_stop_request"] += 1  # a stop request waiting for the tick is never overwritten
+                return
+            self._pending = command
 
     def control(self, op: str, reason: str = "") -> DeviceControlReply:
         """Apply a lifecycle op (activate, deactivate, reset, estop, protective_stop) and answer it."""
