@@ -39,7 +39,7 @@ from devices.sim.end_effector import patient as pt
 from devices.sim.end_effector import plant as pl
 from devices.sim.end_effector import pneumatic as pn
 from devices.sim.end_effector.sensors import SensorParams, SensorState, count
-from devices.sim.end_effector.task import CircleTask, circle
+from devices.sim.end_effector.task import circle
 from devices.sim.patient.emg import EmgParams
 
 CHANNELS = tuple(f"{side}_{m}" for side in ("healthy", "affected") for m in muscles.MUSCLES)
