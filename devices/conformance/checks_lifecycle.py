@@ -158,8 +158,8 @@ def check_stop_flag(ctx: Context) -> CheckResult:
 
 
 def check_stop_flag_superseded(ctx: Context) -> CheckResult:
-    """Advisory: a stop request followed within the same control period by an ordinary command still
-    stops the device (a stop request should latch on arrival, not wait to be the newest command)."""
+    """A stop request followed within the same control period by an ordinary command still stops the
+    device (a stop request latches on arrival; it does not have to be the newest command)."""
     missing = needs_info(ctx, "stop_flag_superseded")
     if missing:
         return missing

@@ -50,7 +50,7 @@ CHECKS: dict[str, Check] = {
     "final_state": check_final,
 }
 # SHOULDs of the contract: their failure is reported (WARN) but fails the run only with --strict
-ADVISORY = frozenset({"stop_flag_superseded"})
+ADVISORY: frozenset[str] = frozenset()  # checks of a SHOULD of the contract (WARN); none at present
 ALWAYS = ("info", "final_state")  # the others need the info; the device is always left reset
 
 

@@ -33,7 +33,8 @@ class DeviceUnderTest:
 
 KINDS_UNDER_TEST: list[DeviceUnderTest] = [
     DeviceUnderTest("mock"),
-    *(DeviceUnderTest("pvsed", ("--patient", patient)) for patient in PATIENTS),
+    *(DeviceUnderTest(kind, ("--patient", patient)) for kind in ("pvsed", "end_effector", "cable_arm")
+      for patient in PATIENTS),
 ]
 
 
