@@ -1,5 +1,5 @@
 # A deployment of the platform: PostgreSQL, a Zenoh router (the official image), the backend, and one
-# PVSED simulator with its control runtime, all configured by environment. `docker compose up --build`,
+# simulator of each device kind with its control runtime, all configured by environment. `docker compose up --build`,
 # then open http://localhost:8000 (the demo password is printed in the backend's log).
 x-rehab-env: &rehab-env
   REHAB_ENVIRONMENT: production
@@ -8,7 +8,7 @@ x-rehab-env: &rehab-env
   REHAB_ZENOH_MODE: client
   REHAB_ZENOH_LISTEN: ""
   REHAB_ZENOH_CONNECT: tcp/zenoh:7447
-  REHAB_DEVICE_IDS: pvsed-1
+  REHAB_DEVICE_IDS: pvsed-1,end-effector-1,cable-arm-1
 
 services:
   postgres:
@@ -49,6 +49,32 @@ services:
   runtime-pvsed-1:
     build: .
     command: ["python", "-m", "controllers.runtime", "--device", "pvsed-1"]
+    environment: *rehab-env
+    volumes: [data:/data]
+    depends_on: [zenoh]
+
+  sim-end-effector-1:
+    build: .
+    command: ["python", "-m", "devices.sim", "end_effector", "--id", "end-effector-1", "--patient", "moderate"]
+    environment: *rehab-env
+    depends_on: [zenoh]
+
+  runtime-end-effector-1:
+    build: .
+    command: ["python", "-m", "controllers.runtime", "--device", "end-effector-1"]
+    environment: *rehab-env
+    volumes: [data:/data]
+    depends_on: [zenoh]
+
+  sim-cable-arm-1:
+    build: .
+    command: ["python", "-m", "devices.sim", "cable_arm", "--id", "cable-arm-1", "--patient", "moderate"]
+    environment: *rehab-env
+    depends_on: [zenoh]
+
+  runtime-cable-arm-1:
+    build: .
+    command: ["python", "-m", "controllers.runtime", "--device", "cable-arm-1"]
     environment: *rehab-env
     volumes: [data:/data]
     depends_on: [zenoh]

@@ -41,7 +41,7 @@ class Settings(BaseSettings):
     viewer_enabled: bool = True
     viewer_port: int = 8081  # viser listens on 127.0.0.1 only; the backend proxies it
     runtime_timeout_s: float = 3.0  # how long the backend waits for a runtime's answer
-    device_ids: str = "pvsed-1"  # devices the launcher simulates, each "ID" (kind from its prefix) or "ID=KIND"
+    device_ids: str = "pvsed-1,end-effector-1,cable-arm-1"  # devices the launcher simulates, each "ID" (kind from its prefix) or "ID=KIND"
     sim_patient: str = "moderate"  # the simulators' virtual patient profile: healthy, mild, moderate, severe, flaccid
     frontend_dist: Path = Path("frontend/dist")
 
