@@ -43,7 +43,7 @@ class Child:
         log = open(self.log_path, "ab")
         self.process = subprocess.Popen(self.argv, stdout=log, stderr=subprocess.STDOUT, env=env,
                                         start_new_session=True,  # Ctrl-C reaches us; we stop the children
-                                        preexec_fn=_realtime if self.realtime else None)
+                                        preexec_fn=realtime_priority if self.realtime else None)
         log.close()
         self.started_at = time.monotonic()
         if self.pid_path is not None:  # for operators (and fault tests) that need to signal one process
@@ -58,7 +58,7 @@ REALTIME_PRIORITY = 10  # SCHED_FIFO, low among real-time priorities (kernel thr
 REALTIME_NICE = -10  # where real-time scheduling is not allowed
 
 
-def _realtime() -> None:
+def realtime_priority() -> None:
     """The device clock, the control loop and the bus router between them keep a 40 ms watchdog: on a busy
     machine they must not wait behind the backend or a browser, so they run under SCHED_FIFO as control
     loops do (all sleep between ticks; the kernel's real-time throttling keeps a share for everything else). Needs root or

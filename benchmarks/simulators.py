@@ -8,8 +8,10 @@ no-op). Baseline, measured in the same run: the mock device (no physics) through
 ``node_vs_mock`` says what a simulator costs on top of the node's own bookkeeping.
 
 Paced: each kind as its own ``python -m devices.sim`` process on a real Zenoh router for ``seconds``: first
-the PVSED alone (the baseline), then all simulators at once on this machine. Each process writes its clock's
-lateness statistics (how late each control tick started after its deadline) and its CPU time.
+the PVSED alone (the baseline), then all simulators at once on this machine at normal priority, then all at
+once as ``make run`` starts them (``backend.launcher.realtime_priority``: SCHED_FIFO where permitted, all
+control loops on the last CPU). Each process writes its clock's lateness statistics (how late each control
+tick started after its deadline) and its CPU time.
 """
 
 from __future__ import annotations
@@ -79,14 +81,17 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _paced(kinds: tuple[str, ...], seconds: float, endpoint: str, tmp: Path) -> dict:
+def _paced(kinds: tuple[str, ...], seconds: float, endpoint: str, tmp: Path, realtime: bool = False) -> dict:
+    from backend.launcher import realtime_priority
+
     procs = []
     for kind in kinds:
-        stats = tmp / f"{kind}-{len(kinds)}.json"
+        stats = tmp / f"{kind}-{len(kinds)}-{realtime}.json"
         cmd = [sys.executable, "-m", "devices.sim", kind, "--id", f"bench-{kind.replace('_', '-')}",
                "--mode", "client", "--connect", endpoint, "--duration-s", str(seconds), "--stats-json", str(stats),
                "--log-level", "WARNING"]
-        procs.append((kind, stats, subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)))
+        procs.append((kind, stats, subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                                    preexec_fn=realtime_priority if realtime else None)))
     result = {}
     for kind, stats, proc in procs:
         _, err = proc.communicate(timeout=seconds + 60)
@@ -110,9 +115,11 @@ def paced(seconds: float = 60.0) -> dict:
         with tempfile.TemporaryDirectory() as tmp:
             alone = _paced(("pvsed",), seconds, endpoint, Path(tmp))
             together = _paced(SIMULATORS, seconds, endpoint, Path(tmp))
+            realtime = _paced(SIMULATORS, seconds, endpoint, Path(tmp), realtime=True)
     finally:
         router.terminate()
         router.wait(10)
     return {"seconds": seconds, "baseline_pvsed_alone": alone["pvsed"], "all_at_once": together,
+            "all_at_once_as_make_run_starts_them": realtime,
             "pvsed_p99_together_vs_alone": round(together["pvsed"]["lateness_p99_ms"]
                                                  / max(alone["pvsed"]["lateness_p99_ms"], 1e-6), 2)}

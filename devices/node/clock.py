@@ -26,11 +26,12 @@ class ClockStats:
     lateness_p50_ms: float
     lateness_p99_ms: float
     lateness_max_ms: float
+    lateness_max_tick: int = -1  # which tick was the latest (a start-up cost shows as a small number)
 
     def line(self) -> str:
         return (f"ticks={self.ticks} late={self.late_ticks} overruns={self.overruns} "
                 f"lateness p50={self.lateness_p50_ms:.3f} ms p99={self.lateness_p99_ms:.3f} ms "
-                f"max={self.lateness_max_ms:.3f} ms")
+                f"max={self.lateness_max_ms:.3f} ms at tick {self.lateness_max_tick}")
 
 
 class RealTimeClock:
@@ -50,6 +51,7 @@ class RealTimeClock:
         self.late_ticks = 0
         self.overruns = 0
         self.max_lateness = 0.0
+        self.max_lateness_tick = -1
 
     def start(self) -> None:
         self._start = self._now()
@@ -72,6 +74,7 @@ class RealTimeClock:
             self.late_ticks += 1
         if lateness > self.max_lateness:
             self.max_lateness = lateness
+            self.max_lateness_tick = self.ticks
         self._history[self.ticks % len(self._history)] = lateness
         self.ticks += 1
         return lateness
@@ -82,4 +85,4 @@ class RealTimeClock:
         return ClockStats(ticks=self.ticks, late_ticks=self.late_ticks, overruns=self.overruns,
                           lateness_p50_ms=float(np.percentile(recent, 50)) * 1e3,
                           lateness_p99_ms=float(np.percentile(recent, 99)) * 1e3,
-                          lateness_max_ms=self.max_lateness * 1e3)
+                          lateness_max_ms=self.max_lateness * 1e3, lateness_max_tick=self.max_lateness_tick)
