@@ -51,19 +51,13 @@ def make_params(profile: str = "moderate", schedule: str | shared.Schedule = "ac
                 mains_hz: float = 50.0, device_params: dict[str, Any] | None = None,
                 **patient_overrides: Any) -> SimParams:
     """Simulator parameters; unknown profile, schedule, patient or device parameter → ValueError."""
-    if profile not in PROFILES:
-        raise ValueError(f"unknown patient profile {profile!r}; choose one of {', '.join(PROFILES)}")
-    unknown = set(patient_overrides) - set(pt.AffectedArm.__dataclass_fields__)
-    if unknown:
-        raise ValueError(f"unknown patient parameter(s) {', '.join(sorted(unknown))}; "
-                         f"known: {', '.join(pt.AffectedArm.__dataclass_fields__)}")
+    _check_patient(profile, patient_overrides)
     options = dict(device_params or {})
     unknown = set(options) - set(DEVICE_PARAMS)
     if unknown:
         raise ValueError(f"unknown end_effector device parameter(s) {', '.join(sorted(unknown))}; "
                          f"known: {', '.join(DEVICE_PARAMS)}")
-    plan = shared.schedule(schedule) if isinstance(schedule, str) else tuple(schedule)
-    affected = replace(PROFILES[profile], **{"schedule": plan, **patient_overrides})
+    affected = affected_arm(profile, schedule, **patient_overrides)
 
     task = CircleTask()
     if "circle_center_m" in options:
@@ -97,6 +91,35 @@ def make_params(profile: str = "moderate", schedule: str | shared.Schedule = "ac
                      healthy=healthy, shoulder=shoulder, elbow=elbow, sensors=sensors,
                      emg=EmgParams(channels=CHANNELS, hum_mV=hum_mV, mains_hz=mains_hz), handle_mass=handle_mass,
                      profile=profile, schedule=schedule if isinstance(schedule, str) else "custom")
+
+
+def _check_patient(profile: str, patient_overrides: dict[str, Any]) -> None:
+    if profile not in PROFILES:
+        raise ValueError(f"unknown patient profile {profile!r}; choose one of {', '.join(PROFILES)}")
+    unknown = set(patient_overrides) - set(pt.AffectedArm.__dataclass_fields__)
+    if unknown:
+        raise ValueError(f"unknown patient parameter(s) {', '.join(sorted(unknown))}; "
+                         f"known: {', '.join(pt.AffectedArm.__dataclass_fields__)}")
+
+
+def affected_arm(profile: str = "moderate", schedule: str | shared.Schedule = "active",
+                 **patient_overrides: Any) -> pt.AffectedArm:
+    """The affected arm of a profile and behaviour schedule with ``patient_overrides`` applied; an unknown
+    profile, schedule or parameter, or a bad value → ValueError (the messages of :func:`make_params`)."""
+    _check_patient(profile, patient_overrides)
+    plan = shared.schedule(schedule) if isinstance(schedule, str) else tuple(schedule)
+    return replace(PROFILES[profile], **{"schedule": plan, **patient_overrides})
+
+
+def with_patient(params: SimParams, profile: str = "moderate", schedule: str | shared.Schedule = "active",
+                 hum_mV: float = 0.0, mains_hz: float = 50.0, **patient_overrides: Any) -> SimParams:
+    """``params`` with another virtual patient (profile, schedule, ``patient_overrides``) and mains hum
+    (hum_mV mV at mains_hz Hz); the robot, the sensors, the task and the healthy arm stay as they are (the
+    device options). ValueError as :func:`make_params`."""
+    affected = affected_arm(profile, schedule, **patient_overrides)
+    patient = pt.make_patient(params.patient.task, affected, params.healthy, params.patient.impedance)
+    return replace(params, patient=patient, emg=replace(params.emg, hum_mV=hum_mV, mains_hz=mains_hz),
+                   profile=profile, schedule=schedule if isinstance(schedule, str) else "custom")
 
 
 def _check_reach(arm: pl.ArmParams, task: CircleTask) -> None:

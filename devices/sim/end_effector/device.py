@@ -19,15 +19,19 @@ any block size.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 
 from devices.node.model import Actuation, DeviceModel, Measurement, ModelDescription
 from devices.sim.end_effector import muscles
-from devices.sim.end_effector.config import DEVICE_PARAMS, make_params
+from devices.sim.end_effector import patient as pt
+from devices.sim.end_effector.config import DEVICE_PARAMS, make_params, with_patient
 from devices.sim.end_effector.sensors import NormalStream
 from devices.sim.end_effector.sim import (Command, SimOutputs, SimParams, advance, initial_state, observe,
                                           reference, start_session)
+from devices.sim.kinds import SimOptions, merge_options
 from devices.sim.patient import emg
 
 EMG_AHEAD_S = 0.2  # s of sEMG synthesised per pair of filter calls (a longer chunk makes that tick too long: ≈ 2 ms at 0.5 s)
@@ -58,6 +62,9 @@ class EndEffectorDevice(DeviceModel):
         self._strength = [self.state.affected.strength]  # per physics tick from tick _strength_first
         self._strength_first = 0
         self._emg_emitted = 0
+        # what `configure` starts from (``build`` stores the options it was given)
+        self.options = SimOptions(patient=self.params.profile, schedule=self.params.schedule, seed=seed,
+                                  hum_mV=self.params.emg.hum_mV, mains_hz=self.params.emg.mains_hz)
 
     def describe(self) -> ModelDescription:
         p = self.params
@@ -67,7 +74,7 @@ class EndEffectorDevice(DeviceModel):
                       "torque_per_mpa_2": p.elbow.torque_per_mpa, "pressure_time_constant_1": p.shoulder.time_constant,
                       "pressure_time_constant_2": p.elbow.time_constant, "supply_pressure_mpa": p.shoulder.supply_mpa,
                       "compressibility_1": p.shoulder.compressibility, "compressibility_2": p.elbow.compressibility})
-        mvc = emg.mvc_envelope(p.emg)
+        mvc = _mvc_envelope(replace(p.emg, hum_mV=0.0, mains_hz=50.0))  # the envelope ignores the hum
         imp = patient.impedance
         return ModelDescription(
             kind="end_effector", dof=2, joint_names=["shoulder", "elbow"], joint_min=[arm.q1_min, arm.q2_min],
@@ -119,6 +126,52 @@ class EndEffectorDevice(DeviceModel):
 
     def on_activate(self) -> None:
         self.state = start_session(self.params, self.state)
+
+    def configure(self, config: dict) -> None:
+        """A new virtual patient (``devices.sim.kinds.CONFIGURABLE``: profile, schedule, patient_params, mains
+        hum) while the device is inactive; the robot, sensors and task (the device options) stay.
+
+        The arm, cylinders, sensors, device clock and random streams carry on; the patient starts a session
+        (schedule clock from now, rested) with its strength following through its activation lag, and its
+        held force on the handle is recomputed at once. sEMG samples due after now (index ≥ t·rate) that
+        were synthesised ahead get the new delay's activity pattern and the new hum; those before now stay
+        the old patient's. Errors are raised before anything changes."""
+        options = merge_options(self.options, config)
+        _check_load(options)
+        params = with_patient(self.params, options.patient, options.schedule, hum_mV=options.hum_mV,
+                              mains_hz=options.mains_hz, **options.patient_params)
+        state = start_session(params, self.state)
+        # the force held until the next patient update came from the old patient: recompute it now, at the
+        # handle's present position and velocity, so that no tick after this one uses it
+        a, l1, l2 = state.arm, params.arm.L1, params.arm.L2
+        x = l1 * math.cos(a.q1) + l2 * math.cos(a.q1 + a.q2)
+        y = l1 * math.sin(a.q1) + l2 * math.sin(a.q1 + a.q2)
+        force, effort = pt.arm_force(params.patient, state.affected, state.t, x, y, state.vx, state.vy)
+        state = state._replace(force=force, effort=effort)
+        floor, pattern = self._emg_for(params)
+        self.params, self.options, self.state = params, options, state
+        self._emg_floor, self._emg_pattern = floor, pattern
+
+    def _emg_for(self, params: SimParams) -> tuple[np.ndarray, np.ndarray]:
+        """The sEMG buffers (floor, pattern) with the samples due after now made for ``params``. Samples
+        before now not synthesised yet are first made with the current parameters (the same draws and
+        filter state as later: the synthesis does not depend on how it is chunked)."""
+        old = self.params
+        rate = self._emg_rate
+        cut = int(self.state.t * rate + 1e-6) - self._emg_emitted  # buffer index of the first sample after now
+        if len(self._emg_floor) < cut:
+            self._synthesise_emg(cut - len(self._emg_floor))
+        floor, pattern = self._emg_floor.copy(), self._emg_pattern.copy()
+        n = len(floor) - cut
+        if n > 0:
+            start = self._emg_emitted + cut
+            times = (start + np.arange(n)) / rate
+            pattern[cut:] = params.healthy.at(times - params.patient.affected.delay_s)
+            if (old.emg.hum_mV, old.emg.mains_hz) != (params.emg.hum_mV, params.emg.mains_hz):
+                # the synthesis is linear in the hum: swap the old hum for the new one (healthy channels
+                # are final, the affected floor is at activation 0; the span x₁ − x₀ has no hum)
+                floor[cut:] += _hum(params.emg, start, n) - _hum(old.emg, start, n)
+        return floor, pattern
 
     def measure(self) -> Measurement:
         s = self.state.sensors
@@ -183,6 +236,28 @@ class EndEffectorDevice(DeviceModel):
         return values
 
 
+def _hum(params: emg.EmgParams, start: int, n: int) -> np.ndarray:
+    """The mains hum ``emg.step`` adds to samples start … start + n − 1: (n, channels) mV (the synthesis with
+    no signal and no noise; its random draws are thrown away)."""
+    quiet = replace(params, rms_full_mV=0.0, noise_rms_mV=0.0)
+    throwaway = np.random.default_rng(0)
+    state = replace(emg.initial_state(quiet, throwaway, warmup_s=0.0), sample=start)
+    return emg.step(quiet, state, np.zeros((n, len(params.channels))), throwaway)[0]
+
+
+def _check_load(options: SimOptions) -> None:
+    if options.load_kg:
+        raise ValueError("load_kg is not supported by the end_effector simulator (its task is a circle in the "
+                         "plane); use 0")
+
+
+
+@lru_cache(maxsize=8)
+def _mvc_envelope(params: emg.EmgParams) -> float:
+    """``emg.mvc_envelope`` (mV) once per sEMG model: it takes ≈ 15 ms, and after a configure the node
+    describes the device again inside a control period."""
+    return emg.mvc_envelope(params)
+
 def build(options) -> EndEffectorDevice:
     """Factory for ``python -m devices.sim end_effector`` (``devices.sim.kinds.SimOptions``).
 
@@ -190,12 +265,12 @@ def build(options) -> EndEffectorDevice:
     are listed in :mod:`devices.sim.end_effector.config`. ``load_kg`` belongs to the curl task: a
     non-zero load is refused.
     """
-    if options.load_kg:
-        raise ValueError("load_kg is not supported by the end_effector simulator (its task is a circle in the "
-                         "plane); use 0")
+    _check_load(options)
     params = make_params(options.patient, options.schedule, hum_mV=options.hum_mV, mains_hz=options.mains_hz,
                          device_params=options.device_params, **options.patient_params)
-    return EndEffectorDevice(params, options.seed)
+    device = EndEffectorDevice(params, options.seed)
+    device.options = options
+    return device
 
 
 __all__ = ["EndEffectorDevice", "build", "DEVICE_PARAMS", "VELOCITY_MAX"]
