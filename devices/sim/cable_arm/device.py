@@ -15,7 +15,8 @@ arm's four muscles, synthesised (``semg``) from the activations of every physics
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, fields
+from dataclasses import asdict, fields, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -24,10 +25,12 @@ from devices.sim.cable_arm import plant as pl
 from devices.sim.cable_arm import semg
 from devices.sim.cable_arm import sensors as sn
 from devices.sim.cable_arm import task as tk
+from devices.sim.cable_arm import patient as pt
 from devices.sim.cable_arm.anthropometry import Subject
 from devices.sim.cable_arm.patient import EMG_CHANNELS
 from devices.sim.cable_arm.sim import (SimOutputs, SimParams, advance, initial_state, make_params, observe,
                                       reference, start_session)
+from devices.sim.kinds import SimOptions, merge_options
 from devices.sim.patient import emg
 
 _NO_TORQUE = (0.0, 0.0)
@@ -47,12 +50,15 @@ class CableArmDevice(DeviceModel):
         self._activation: list[tuple[float, float, float, float]] = []  # one per sEMG sample not read yet
         self._emg_recorded = 0  # sEMG samples whose activation is known
         self._emg_emitted = 0
+        # what `configure` starts from (``build`` stores the options it was given)
+        self.options = SimOptions(patient=self.params.profile, schedule=self.params.schedule, seed=seed,
+                                  hum_mV=self.params.emg.hum_mV, mains_hz=self.params.emg.mains_hz)
 
     def describe(self) -> ModelDescription:
         p = self.params
         plant, patient = p.plant, p.patient
         subject, task, arm = patient.subject, patient.task, patient.arm
-        mvc = emg.mvc_envelope(p.emg)
+        mvc = _mvc_envelope(replace(p.emg, hum_mV=0.0, mains_hz=50.0))  # the envelope ignores the hum
         return ModelDescription(
             kind="cable_arm", dof=2, joint_names=["shoulder", "elbow"], joint_min=list(plant.joint_min),
             joint_max=list(plant.joint_max), velocity_max=[VELOCITY_MAX] * 2, torque_max=list(plant.torque_max),
@@ -108,6 +114,34 @@ class CableArmDevice(DeviceModel):
         self.state = start_session(self.params, self.state)
         self._observed = None
 
+    def configure(self, config: dict) -> None:
+        """A new virtual patient (``devices.sim.kinds.CONFIGURABLE``: profile, schedule, patient_params, mains
+        hum) while the device is inactive; the subject, the task, the encoders and the plant (the device
+        options) stay.
+
+        The plant, encoders, device clock and random streams carry on; the patient starts a session (schedule
+        clock from now, the task anchored at the arm's posture, rested) and its held torques and activations
+        are recomputed at once, so that no tick after this one uses the old patient's. sEMG samples before
+        now keep the activations already recorded (the old patient's); the hum of samples synthesised ahead
+        of now is the new one. Errors are raised before anything changes."""
+        options = merge_options(self.options, config)
+        _check_load(options)
+        current = self.params
+        params = make_params(options.patient, options.schedule, subject=current.patient.subject,
+                             task=current.patient.task, encoders=current.encoders,
+                             emg=replace(current.emg, hum_mV=options.hum_mV, mains_hz=options.mains_hz),
+                             **options.patient_params)
+        # the robot as it was made (a device built from its own SimParams keeps its plant and patient rate)
+        params = replace(params, plant=current.plant, patient_period_s=current.patient_period_s)
+        state = start_session(params, self.state)
+        session, plant = state.session, state.plant
+        out, _ = pt.step(params.patient, state.patient, state.t, 0.0, 0.0, session.anchor, plant.q, plant.qd, 0.0)
+        state = replace(state, patient_out=out)
+        emg_state = semg.retune(current.emg, params.emg, self.emg_state, self._emg_recorded - self._emg_emitted,
+                                self.emg_rng)
+        self.params, self.options, self.state, self.emg_state = params, options, state, emg_state
+        self._observed = None
+
     def measure(self) -> Measurement:
         e = self.state.encoders
         return Measurement(q=list(e.q), qd=list(e.qd), motor_q=list(e.motor_q), motor_qd=list(e.motor_qd))
@@ -128,6 +162,13 @@ class CableArmDevice(DeviceModel):
         self._emg_emitted += n
         return [((start + i * block) / rate, samples[i * block:(i + 1) * block].T) for i in range(n_blocks)]
 
+
+
+@lru_cache(maxsize=8)
+def _mvc_envelope(params: emg.EmgParams) -> float:
+    """``emg.mvc_envelope`` (mV) once per sEMG model: it takes ≈ 15 ms, and after a configure the node
+    describes the device again inside a control period."""
+    return emg.mvc_envelope(params)
 
 SUBJECT_OPTIONS = tuple(f.name for f in fields(Subject))
 TASK_OPTIONS = tuple(f.name for f in fields(tk.EllipseTask))
@@ -150,9 +191,7 @@ def build(options) -> CableArmDevice:
     if unknown:
         raise ValueError(f"unknown cable_arm device parameter(s) {', '.join(sorted(unknown))}; "
                          f"known: {', '.join(DEVICE_OPTIONS)}")
-    if options.load_kg:
-        raise ValueError("load_kg is a load in the healthy hand of the curl task; the cable arm has no healthy "
-                         "arm (leave it 0)")
+    _check_load(options)
     dp = options.device_params
     subject = Subject(**{k: float(dp[k]) for k in SUBJECT_OPTIONS if k in dp})
     task = tk.EllipseTask(**{k: float(dp[k]) for k in TASK_OPTIONS if k in dp})
@@ -164,4 +203,12 @@ def build(options) -> CableArmDevice:
                          emg=emg.EmgParams(channels=EMG_CHANNELS,
                                            hum_mV=options.hum_mV, mains_hz=options.mains_hz),
                          **options.patient_params)
-    return CableArmDevice(params, options.seed)
+    device = CableArmDevice(params, options.seed)
+    device.options = options
+    return device
+
+
+def _check_load(options: SimOptions) -> None:
+    if options.load_kg:
+        raise ValueError("load_kg is a load in the healthy hand of the curl task; the cable arm has no healthy "
+                         "arm (leave it 0)")

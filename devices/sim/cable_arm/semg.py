@@ -45,17 +45,49 @@ def step(params: emg.EmgParams, state: SemgState, activation: np.ndarray,
          rng: np.random.Generator) -> tuple[np.ndarray, SemgState]:
     """Samples (n, channels) mV for activations (n, channels) in [0, 1] (clipped)."""
     activation = np.asarray(activation, dtype=float)
-    n, n_ch = activation.shape
-    carrier, additive = state.carrier, state.additive
-    carrier_filter, additive_filter = state.carrier_filter, state.additive_filter
-    if len(carrier) < n:
-        carrier_params, additive_params = _parts(params)
-        chunks = -(-(n - len(carrier)) // CHUNK)
-        ones = np.ones((chunks * CHUNK, n_ch))
-        more_carrier, carrier_filter = emg.step(carrier_params, carrier_filter, ones, rng)
-        more_additive, additive_filter = emg.step(additive_params, additive_filter, ones, rng)
-        carrier = np.concatenate([carrier, more_carrier])
-        additive = np.concatenate([additive, more_additive])
-    samples = carrier[:n] * np.clip(activation, 0.0, 1.0) + additive[:n]
-    return samples, SemgState(carrier=carrier[n:], additive=additive[n:], carrier_filter=carrier_filter,
-                              additive_filter=additive_filter)
+    n = len(activation)
+    state = _ahead(params, state, n, rng)
+    samples = state.carrier[:n] * np.clip(activation, 0.0, 1.0) + state.additive[:n]
+    return samples, replace(state, carrier=state.carrier[n:], additive=state.additive[n:])
+
+
+def _ahead(params: emg.EmgParams, state: SemgState, n: int, rng: np.random.Generator) -> SemgState:
+    """``state`` with at least n samples synthesised ahead (in whole chunks, so that the draws do not depend
+    on when they are made)."""
+    if len(state.carrier) >= n:
+        return state
+    carrier_params, additive_params = _parts(params)
+    chunks = -(-(n - len(state.carrier)) // CHUNK)
+    ones = np.ones((chunks * CHUNK, len(params.channels)))
+    more_carrier, carrier_filter = emg.step(carrier_params, state.carrier_filter, ones, rng)
+    more_additive, additive_filter = emg.step(additive_params, state.additive_filter, ones, rng)
+    return SemgState(carrier=np.concatenate([state.carrier, more_carrier]),
+                     additive=np.concatenate([state.additive, more_additive]),
+                     carrier_filter=carrier_filter, additive_filter=additive_filter)
+
+
+def retune(old: emg.EmgParams, new: emg.EmgParams, state: SemgState, keep: int,
+           rng: np.random.Generator) -> SemgState:
+    """``state`` for synthesis with ``new`` (other mains hum; the same rate, band and channels) from the
+    ``keep``-th sample ahead on: the first ``keep`` samples stay as ``old`` makes them (synthesised now if
+    they are not yet), the later ones buffered ahead get the new hum (the carrier has no hum, and the
+    additive part is linear in it)."""
+    if (old.hum_mV, old.mains_hz) == (new.hum_mV, new.mains_hz):
+        return state
+    state = _ahead(old, state, keep, rng)
+    n = len(state.additive) - keep
+    if n <= 0:
+        return state
+    start = state.additive_filter.sample - n  # sample index of the first retuned one
+    additive = state.additive.copy()
+    additive[keep:] += _hum(new, start, n) - _hum(old, start, n)
+    return replace(state, additive=additive)
+
+
+def _hum(params: emg.EmgParams, start: int, n: int) -> np.ndarray:
+    """The mains hum ``emg.step`` adds to samples start … start + n − 1: (n, channels) mV (the synthesis with
+    no signal and no noise; its random draws are thrown away)."""
+    quiet = replace(params, rms_full_mV=0.0, noise_rms_mV=0.0)
+    throwaway = np.random.default_rng(0)
+    zero = replace(emg.initial_state(quiet, throwaway, warmup_s=0.0), sample=start)
+    return emg.step(quiet, zero, np.zeros((n, len(params.channels))), throwaway)[0]
