@@ -38,12 +38,14 @@ class Child:
 
     pid_path: Path | None = None
     realtime: bool = False  # a control-loop process: real-time scheduling
+    pinned: bool = True  # with realtime: kept on the last CPU (see realtime_priority)
 
     def start(self, env: dict[str, str]) -> None:
         log = open(self.log_path, "ab")
         self.process = subprocess.Popen(self.argv, stdout=log, stderr=subprocess.STDOUT, env=env,
                                         start_new_session=True,  # Ctrl-C reaches us; we stop the children
-                                        preexec_fn=realtime_priority if self.realtime else None)
+                                        preexec_fn=(realtime_pinned if self.pinned else realtime_priority)
+                                        if self.realtime else None)
         log.close()
         self.started_at = time.monotonic()
         if self.pid_path is not None:  # for operators (and fault tests) that need to signal one process
@@ -58,14 +60,22 @@ REALTIME_PRIORITY = 10  # SCHED_FIFO, low among real-time priorities (kernel thr
 REALTIME_NICE = -10  # where real-time scheduling is not allowed
 
 
+PINNED_DEVICES_MAX = 1  # one device's loops (~30 % of a core) fit on one CPU; more spread over all of them
+
+
+def realtime_pinned() -> None:
+    """:func:`realtime_priority` on the last CPU only: the web side and a local browser keep the others."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) > 1:
+        os.sched_setaffinity(0, cpus[-1:])
+    realtime_priority()
+
+
 def realtime_priority() -> None:
     """The device clock, the control loop and the bus router between them keep a 40 ms watchdog: on a busy
     machine they must not wait behind the backend or a browser, so they run under SCHED_FIFO as control
     loops do (all sleep between ticks; the kernel's real-time throttling keeps a share for everything else). Needs root or
     CAP_SYS_NICE; otherwise a lower niceness, otherwise unchanged."""
-    cpus = sorted(os.sched_getaffinity(0))
-    if len(cpus) > 1:  # the control loops share the last CPU; the web side and a local browser keep the rest
-        os.sched_setaffinity(0, cpus[-1:])
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
     except (OSError, AttributeError):
@@ -78,18 +88,19 @@ def realtime_priority() -> None:
 def children_for(settings: Settings) -> list[Child]:
     py = sys.executable
     logs = settings.log_dir
+    devices = [kind_for_device(entry) for entry in (d.strip() for d in settings.device_ids.split(",")) if entry]
+    pinned = len(devices) <= PINNED_DEVICES_MAX
     children = [Child("bus-router", [py, "-m", "devices.protocol.router", "--listen", settings.zenoh_listen],
-                      logs / "bus-router.log", realtime=True),
+                      logs / "bus-router.log", realtime=True, pinned=pinned),
                 Child("backend", [py, "-m", "uvicorn", "--factory", "backend.app:create_app", "--host",
                                   settings.http_host, "--port", str(settings.http_port), "--log-level", "warning"],
                       logs / "backend.log")]
-    for entry in [d.strip() for d in settings.device_ids.split(",") if d.strip()]:
-        device_id, kind = kind_for_device(entry)
+    for device_id, kind in devices:
         children.append(Child(f"sim-{device_id}", [py, "-m", "devices.sim", kind, "--id", device_id,
                                                    "--patient", settings.sim_patient], logs / f"sim-{device_id}.log",
-                              realtime=True))
+                              realtime=True, pinned=pinned))
         children.append(Child(f"runtime-{device_id}", [py, "-m", "controllers.runtime", "--device", device_id],
-                              logs / f"runtime-{device_id}.log", realtime=True))
+                              logs / f"runtime-{device_id}.log", realtime=True, pinned=pinned))
     run_dir = settings.data_dir / "run"
     run_dir.mkdir(parents=True, exist_ok=True)
     for child in children:

@@ -9,8 +9,8 @@ no-op). Baseline, measured in the same run: the mock device (no physics) through
 
 Paced: each kind as its own ``python -m devices.sim`` process on a real Zenoh router for ``seconds``: first
 the PVSED alone (the baseline), then all simulators at once on this machine at normal priority, then all at
-once as ``make run`` starts them (``backend.launcher.realtime_priority``: SCHED_FIFO where permitted, all
-control loops on the last CPU). Each process writes its clock's lateness statistics (how late each control
+once as ``make run`` starts several devices (``backend.launcher.realtime_priority``: SCHED_FIFO where permitted,
+spread over every CPU). Each process writes its clock's lateness statistics (how late each control
 tick started after its deadline) and its CPU time.
 """
 
