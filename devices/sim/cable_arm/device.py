@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, fields, replace
-from functools import lru_cache
 
 import numpy as np
 
@@ -58,7 +57,7 @@ class CableArmDevice(DeviceModel):
         p = self.params
         plant, patient = p.plant, p.patient
         subject, task, arm = patient.subject, patient.task, patient.arm
-        mvc = _mvc_envelope(replace(p.emg, hum_mV=0.0, mains_hz=50.0))  # the envelope ignores the hum
+        mvc = emg.mvc_envelope(replace(p.emg, hum_mV=0.0, mains_hz=50.0))  # the envelope ignores the hum
         return ModelDescription(
             kind="cable_arm", dof=2, joint_names=["shoulder", "elbow"], joint_min=list(plant.joint_min),
             joint_max=list(plant.joint_max), velocity_max=[VELOCITY_MAX] * 2, torque_max=list(plant.torque_max),
@@ -163,12 +162,6 @@ class CableArmDevice(DeviceModel):
         return [((start + i * block) / rate, samples[i * block:(i + 1) * block].T) for i in range(n_blocks)]
 
 
-
-@lru_cache(maxsize=8)
-def _mvc_envelope(params: emg.EmgParams) -> float:
-    """``emg.mvc_envelope`` (mV) once per sEMG model: it takes ≈ 15 ms, and after a configure the node
-    describes the device again inside a control period."""
-    return emg.mvc_envelope(params)
 
 SUBJECT_OPTIONS = tuple(f.name for f in fields(Subject))
 TASK_OPTIONS = tuple(f.name for f in fields(tk.EllipseTask))

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from functools import lru_cache
 
 import numpy as np
 
@@ -74,7 +73,7 @@ class EndEffectorDevice(DeviceModel):
                       "torque_per_mpa_2": p.elbow.torque_per_mpa, "pressure_time_constant_1": p.shoulder.time_constant,
                       "pressure_time_constant_2": p.elbow.time_constant, "supply_pressure_mpa": p.shoulder.supply_mpa,
                       "compressibility_1": p.shoulder.compressibility, "compressibility_2": p.elbow.compressibility})
-        mvc = _mvc_envelope(replace(p.emg, hum_mV=0.0, mains_hz=50.0))  # the envelope ignores the hum
+        mvc = emg.mvc_envelope(replace(p.emg, hum_mV=0.0, mains_hz=50.0))  # the envelope ignores the hum
         imp = patient.impedance
         return ModelDescription(
             kind="end_effector", dof=2, joint_names=["shoulder", "elbow"], joint_min=[arm.q1_min, arm.q2_min],
@@ -170,7 +169,7 @@ class EndEffectorDevice(DeviceModel):
             if (old.emg.hum_mV, old.emg.mains_hz) != (params.emg.hum_mV, params.emg.mains_hz):
                 # the synthesis is linear in the hum: swap the old hum for the new one (healthy channels
                 # are final, the affected floor is at activation 0; the span x₁ − x₀ has no hum)
-                floor[cut:] += _hum(params.emg, start, n) - _hum(old.emg, start, n)
+                floor[cut:] += emg.hum(params.emg, start, n) - emg.hum(old.emg, start, n)
         return floor, pattern
 
     def measure(self) -> Measurement:
@@ -236,27 +235,12 @@ class EndEffectorDevice(DeviceModel):
         return values
 
 
-def _hum(params: emg.EmgParams, start: int, n: int) -> np.ndarray:
-    """The mains hum ``emg.step`` adds to samples start … start + n − 1: (n, channels) mV (the synthesis with
-    no signal and no noise; its random draws are thrown away)."""
-    quiet = replace(params, rms_full_mV=0.0, noise_rms_mV=0.0)
-    throwaway = np.random.default_rng(0)
-    state = replace(emg.initial_state(quiet, throwaway, warmup_s=0.0), sample=start)
-    return emg.step(quiet, state, np.zeros((n, len(params.channels))), throwaway)[0]
-
-
 def _check_load(options: SimOptions) -> None:
     if options.load_kg:
         raise ValueError("load_kg is not supported by the end_effector simulator (its task is a circle in the "
                          "plane); use 0")
 
 
-
-@lru_cache(maxsize=8)
-def _mvc_envelope(params: emg.EmgParams) -> float:
-    """``emg.mvc_envelope`` (mV) once per sEMG model: it takes ≈ 15 ms, and after a configure the node
-    describes the device again inside a control period."""
-    return emg.mvc_envelope(params)
 
 def build(options) -> EndEffectorDevice:
     """Factory for ``python -m devices.sim end_effector`` (``devices.sim.kinds.SimOptions``).

@@ -86,12 +86,18 @@ def step(params: EmgParams, state: EmgState, activation: np.ndarray,
     x = (params.rms_full_mV / gain) * band * np.clip(activation, 0.0, 1.0)
     x += params.noise_rms_mV * draws[:, n_ch:]
     if params.hum_mV:
-        k = state.sample + np.arange(n)
-        phases = np.arange(n_ch) * 0.7  # electrodes pick the hum up with different phases
-        x += params.hum_mV * np.sin(2.0 * math.pi * params.mains_hz * k[:, None] / params.rate_hz + phases[None, :])
+        x += hum(params, state.sample, n)
     return x, EmgState(zi=zf, sample=state.sample + n)
 
 
+def hum(params: EmgParams, start: int, n: int) -> np.ndarray:
+    """The mains hum :func:`step` adds to samples start … start + n − 1: (n, channels) mV."""
+    k = start + np.arange(n)
+    phases = np.arange(len(params.channels)) * 0.7  # electrodes pick the hum up with different phases
+    return params.hum_mV * np.sin(2.0 * math.pi * params.mains_hz * k[:, None] / params.rate_hz + phases[None, :])
+
+
+@lru_cache(maxsize=32)  # ≈ 15 ms per call, and a device describes itself again after every configure
 def mvc_envelope(params: EmgParams, band_hz: tuple[float, float] = (25.0, 450.0), order: int = 2,
                  n_freq: int = 1 << 15) -> float:
     """Mean sEMG envelope (mV) at full activation after the runtime's conditioning (SCIENCE.md §1).

@@ -8,6 +8,7 @@ blocks.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -100,7 +101,10 @@ class PvsedDevice(DeviceModel):
                              schedule=options.schedule, **options.patient_params)
         self.params, self.options = params, options
         self.state = start_session(params, self.state)
+        # the sEMG made ahead for the old patient is dropped; the stream carries on from the last sample
+        # published (the hum's phase by sample index; the carrier's random draws simply continue)
         self._emg_ahead = self._emg_ahead[:0]
+        self.emg_state = dataclasses.replace(self.emg_state, sample=self._emg_emitted)
         self._observed = None
 
     def on_activate(self) -> None:
