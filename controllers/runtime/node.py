@@ -45,6 +45,8 @@ DEVICE_QUERY_TIMEOUT_S = 2.0
 STATE_TIMEOUT_S = 1.0  # a running session faults when the device sends no state for this long
 
 
+IDLE_STATE_DECIMATION = 25  # states kept while idle: 20 per second at 500 Hz
+
 class RuntimeError_(Exception):
     """A refused control request: ``code`` for programs, the message for people."""
 
@@ -71,6 +73,7 @@ class RuntimeNode:
         self._spool_queryable = None
         self._spool_lock = threading.Lock()
         self._stopping = threading.Event()
+        self._idle_states = 0
 
         self._command_pub = session.declare_publisher(keys.device_command(device_id))
         self._subscribers = [
@@ -87,7 +90,16 @@ class RuntimeNode:
     # --- zenoh callbacks: enqueue only ---------------------------------------------------------------
 
     def _enqueue(self, sample: zenoh.Sample) -> None:
-        self.inbox.put(("sample", str(sample.key_expr), sample.payload.to_bytes()))
+        key = str(sample.key_expr)
+        if self.state not in ("running", "paused"):
+            # no session: only the device's status matters, so one state in IDLE_STATE_DECIMATION is enough,
+            # and sEMG and the reference arm are not needed (an idle runtime then costs next to nothing)
+            if not key.endswith("/state"):
+                return
+            self._idle_states = (self._idle_states + 1) % IDLE_STATE_DECIMATION
+            if self._idle_states:
+                return
+        self.inbox.put(("sample", key, sample.payload.to_bytes()))
 
     def _on_device_alive(self, sample: zenoh.Sample) -> None:
         self.inbox.put(("alive", sample.kind == zenoh.SampleKind.PUT, None))
