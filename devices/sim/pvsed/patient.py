@@ -24,7 +24,7 @@ Affected (paretic) arm — closed loop with the device, produces the human torqu
   - τ_spastic = b_sp·max(−θ̇_j − v_th, 0): velocity-dependent resistance of spastic elbow flexors to
     being stretched (extension), the common post-stroke pattern (flexion torque opposing extension).
   More impairment → less torque and more lag → larger tracking error without assistance → the device must
-  supply more (see tests/devices/test_pvsed_patient.py).
+  supply more (see tests/devices/sim/pvsed/test_patient.py).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tests.devices.test_node_bus import REPO, Device, free_port  # noqa: F401  (re-exported for the bus tests)
+from tests.devices.node.test_real_processes import REPO, Device, free_port  # noqa: F401  (re-exported for the bus tests)
 
 DATA = REPO.parent / "shared" / "data" / "biceps_bursts_1khz_mV.npy"
 HEADER = ["t", "theta_ref", "theta", "theta_compliant", "theta_motor", "stiffness", "stiffness_setpoint", "K_d",

@@ -27,7 +27,7 @@ from devices.protocol.messages import Command, DeviceControlRequest, DeviceInfo,
 
 pytestmark = pytest.mark.bus
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 
 def free_port() -> int:
