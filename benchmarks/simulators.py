@@ -99,7 +99,7 @@ def _paced(kinds: tuple[str, ...], seconds: float, endpoint: str, tmp: Path, rea
             raise RuntimeError(f"simulator {kind} failed ({proc.returncode}): {err.decode()[-2000:]}")
         s = json.loads(stats.read_text())
         result[kind] = {"lateness_p50_ms": round(s["lateness_p50_ms"], 3), "lateness_p99_ms": round(s["lateness_p99_ms"], 3),
-                        "lateness_max_ms": round(s["lateness_max_ms"], 3),
+                        "lateness_max_ms": round(s["lateness_max_ms"], 3), "lateness_max_at_tick": s["lateness_max_tick"],
                         "late_ticks_pct": round(100.0 * s["late_ticks"] / max(s["ticks"], 1), 2),
                         "overruns": s["overruns"], "cpu_pct_of_one_core": round(100.0 * s["cpu_fraction"], 1)}
     return result
