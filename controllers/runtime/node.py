@@ -244,6 +244,10 @@ class RuntimeNode:
             except ValueError as exc:
                 raise RuntimeError_("invalid_params", str(exc)) from None
 
+    def _stopped_error(self, status: str) -> RuntimeError_:
+        return RuntimeError_("device_stopped", f"device {self.device_id} is in {status.replace('_', ' ')}"
+                                               f"; reset it before starting a session")
+
     def _start(self, request: RuntimeRequest) -> None:
         if self.state in ("running", "paused"):
             raise RuntimeError_("busy", f"device {self.device_id} is busy with session {self.loop.session_id}")
@@ -257,11 +261,11 @@ class RuntimeNode:
         except (KeyError, ValueError) as exc:
             raise RuntimeError_("invalid_params", str(exc).strip("'\"")) from None
         if self.device_status in ("protective_stop", "estop"):
-            raise RuntimeError_("device_stopped", f"device {self.device_id} is in {self.device_status.replace('_', ' ')}"
-                                                  f"; reset it before starting a session")
+            raise self._stopped_error(self.device_status)
         reply = self._device_control("activate", f"session {request.session_id}")
-        if not reply.ok:
-            raise RuntimeError_("device_stopped", reply.error)
+        if not reply.ok:  # e.g. a stop latched since the last state this (possibly idle) runtime decoded
+            raise self._stopped_error(reply.status) if reply.status in ("protective_stop", "estop") \
+                else RuntimeError_("device_stopped", reply.error)
         with self._spool_lock:
             if self.spool is not None:
                 self.spool.close()

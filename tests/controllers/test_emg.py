@@ -1,14 +1,12 @@
 """sEMG pipeline: streaming == batch, bursts of the real recording, filter responses, activation."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy import signal
 
 from controllers.emg import EnvelopeFilter, activation, design, envelope, mvc_from_trial, normalise
+from tests.data import BICEPS_EMG
 
-DATA = Path("/work/shared/data/biceps_bursts_1khz_mV.npy")
 FS = 1000.0
 
 # Read by eye from a plot of the raw band-passed trace (and a 100 ms moving RMS of the raw signal):
@@ -19,9 +17,7 @@ VISIBLE_ENDS = [2.4, 5.7, 9.1, 12.6, 15.6, 18.4, 21.5, 24.7, 27.7]
 
 @pytest.fixture(scope="module")
 def raw():
-    if not DATA.exists():
-        pytest.skip("real biceps recording not available")
-    return np.load(DATA).astype(float)
+    return np.load(BICEPS_EMG).astype(float)
 
 
 @pytest.mark.parametrize("config", [{}, {"notch_hz": 50.0}, {"method": "rms"}], ids=["lowpass", "notch", "rms"])

@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
+from tests.data import BICEPS_EMG
 from tests.devices.node.test_real_processes import REPO, Device, free_port  # noqa: F401  (re-exported for the bus tests)
 
-DATA = REPO.parent / "shared" / "data" / "biceps_bursts_1khz_mV.npy"
+DATA = BICEPS_EMG
 HEADER = ["t", "theta_ref", "theta", "theta_compliant", "theta_motor", "stiffness", "stiffness_setpoint", "K_d",
           "tpi", "mode", "tau_h", "motor_torque", "interaction", "emg_biceps", "emg_triceps"]
 
