@@ -45,8 +45,9 @@ def _as_columns(a, name: str) -> np.ndarray:
 def fit_endpoint_impedance(x, xd, xdd, F_H, x0=None) -> ImpedanceFit:
     """Least-squares M, B, K per axis from perturbation data on F_H = M x'' + B x' + K (x - x0) (eq. 18).
 
-    x (m), xd (m/s), xdd (m/s^2), F_H (N, force the person's arm exerts against the perturbation, i.e. the
-    restoring force in the sign of eq. 18): shape (n, d) or (n,) for one axis, n samples.
+    x (m), xd (m/s), xdd (m/s^2), F_H (N): shape (n, d) or (n,) for one axis, n samples. F_H is the
+    interaction force acting on the arm's endpoint (applied through the handle), the sign in which eq. 18
+    gives M, B, K > 0; the force the arm exerts on the handle (what a handle sensor may report) is -F_H.
     x0: rest (initial-point) position, shape (d,) (m). None: estimated per axis as an intercept, which is
     more robust than taking x[0] when the record does not start exactly at rest.
     Returns :class:`ImpedanceFit`. The excitation must contain frequencies around and above the arm's
