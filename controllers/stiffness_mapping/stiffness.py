@@ -7,33 +7,28 @@ clavicular, triceps lateral head, deltoid scapular (SCIENCE.md section 4).
     K_end = K_end0 + T_c N_F P                              (N/m, x and y: the diagonal of the stiffness)
     K_d = clip(K_endh - K_enda, floor, k_max),  B_d = 2 eps sqrt(K_d M_d)
 
-``controllers/identification`` (which will own ``force_null_space``) is not part of the tree yet, so the
-null space is computed by the private :func:`_force_null_space` here.
+The paper's identified values and the null space come from ``controllers.identification``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from controllers.identification import PAPER_B_0, PAPER_K_0, PAPER_M_0, PAPER_T_C, PAPER_T_F, force_null_space
+
 MUSCLES = ("biceps_long", "deltoid_clav", "triceps_lat", "deltoid_scap")
-T_F = ((0.306, 0.152, -0.185, 0.651), (0.876, -0.319, 0.583, -0.582))  # N per unit activity (paper 5.1)
-T_C = ((293.8, 494.4, -217.8, -390.1), (327.2, 583.5, -353.1, -496.3))  # N/m per unit activity (paper 5.1)
-K_END0 = (194.1, 178.3)  # N/m, Table 2
-M_END0 = (0.21, 0.15)  # kg, Table 2
-B_END0 = (14.9, 25.2)  # N s/m, Table 2
+# as tuples: hashable defaults of the frozen parameters
+T_F = tuple(map(tuple, PAPER_T_F.tolist()))  # N per unit activity (paper 5.1)
+T_C = tuple(map(tuple, PAPER_T_C.tolist()))  # N/m per unit activity (paper 5.1)
+K_END0 = tuple(PAPER_K_0.tolist())  # N/m, Table 2
+M_END0 = tuple(PAPER_M_0.tolist())  # kg, Table 2
+B_END0 = tuple(PAPER_B_0.tolist())  # N s/m, Table 2
 MODES = ("patient_in_charge", "cooperation", "robot_in_charge")
-
-
-def _force_null_space(t_f) -> np.ndarray:
-    """N_F = I - T_F^T (T_F T_F^T)^-1 T_F (n x n) for a full-row-rank T_F (m x n): the orthogonal projector
-    onto ker T_F (T_F N_F = 0, N_F^2 = N_F = N_F^T)."""
-    tf = np.asarray(t_f, dtype=float)
-    return np.eye(tf.shape[1]) - tf.T @ np.linalg.solve(tf @ tf.T, tf)
 
 
 def stiffness_map(t_f=T_F, t_c=T_C) -> np.ndarray:
     """T_c N_F (2 x 4, N/m per unit activity): K_end = K_end0 + (T_c N_F) P."""
-    return np.asarray(t_c, dtype=float) @ _force_null_space(t_f)
+    return np.asarray(t_c, dtype=float) @ force_null_space(t_f)
 
 
 def endpoint_stiffness(activity, t_f=T_F, t_c=T_C, k0=K_END0) -> np.ndarray:

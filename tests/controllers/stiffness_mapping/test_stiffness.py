@@ -5,27 +5,9 @@ import pytest
 
 from controllers.stiffness_mapping import (K_END0, T_C, T_F, assistance_share, damping, derived_mode,
                                            endpoint_stiffness, mapped_stiffness)
-from controllers.stiffness_mapping.stiffness import _force_null_space
 from devices.sim.end_effector import muscles
 
 RNG = np.random.default_rng(7)
-
-
-def test_null_space_is_the_orthogonal_projector_onto_ker_T_F():
-    n_f = _force_null_space(T_F)
-    tf = np.asarray(T_F)
-    np.testing.assert_allclose(tf @ n_f, 0.0, atol=1e-12)
-    np.testing.assert_allclose(n_f @ n_f, n_f, atol=1e-12)
-    np.testing.assert_allclose(n_f, n_f.T, atol=1e-12)
-    assert np.linalg.matrix_rank(n_f) == 2
-    assert np.trace(n_f) == pytest.approx(2.0)
-    # the one legible part of the printed N_F: its diagonal
-    np.testing.assert_allclose(np.diag(n_f), [0.1088, 0.9165, 0.7669, 0.2078], atol=5e-5)
-    # a random full-rank T_F too; force-generating activities T_F^R F are annihilated
-    other = RNG.normal(size=(2, 4))
-    n_o = _force_null_space(other)
-    np.testing.assert_allclose(other @ n_o, 0.0, atol=1e-12)
-    np.testing.assert_allclose(n_o @ (other.T @ RNG.normal(size=2)), 0.0, atol=1e-12)
 
 
 def test_endpoint_stiffness_matches_the_simulators_independent_model():
