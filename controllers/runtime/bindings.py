@@ -14,7 +14,7 @@ import numpy as np
 from controllers import tpi
 from controllers.emg import EnvelopeFilter, activation, normalise
 from controllers.registry import REGISTRY, ParameterError
-from devices.protocol import DeviceInfo, DeviceState, EmgBlock, ReferenceState
+from devices.protocol import DeviceInfo, DeviceState, ReferenceState
 from devices.protocol.columns import column_names
 
 GRAVITY = 9.81

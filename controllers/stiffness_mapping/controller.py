@@ -25,7 +25,7 @@ healthy arm's active stiffness, K_d_floor + (K_endh - K_end0) / 2.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np

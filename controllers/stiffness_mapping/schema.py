@@ -7,7 +7,6 @@ them as keywords (the runtime fills them from the patient's identification recor
 
 from __future__ import annotations
 
-import math
 from dataclasses import fields
 from typing import Any, Mapping
 
