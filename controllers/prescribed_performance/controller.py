@@ -45,7 +45,7 @@ in cm (ρ_∞ = 1 … 7 mm) the same K_d would ask for ~10⁷ N/m, which no 500 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 

@@ -3,7 +3,7 @@ ticks per 2 ms control period, the command of a period computed from the reading
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 

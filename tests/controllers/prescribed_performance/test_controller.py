@@ -63,7 +63,6 @@ def test_at_rest_on_the_reference_the_command_is_gravity_compensation():
 def test_the_command_pulls_the_handle_back_toward_the_reference():
     params = PpcParams(phi_fixed=0.0, rho_0=0.5, delta_0=0.1, delta_1=0.1)
     state = initial_state(params)
-    g = joint_dynamics(params.arm, Q, (0.0, 0.0))[2]
     for dq in ((0.02, 0.0), (0.0, -0.02), (-0.01, 0.015)):
         q = (Q[0] + dq[0], Q[1] + dq[1])
         out, _ = step(params, state, inputs(q=q), DT)
@@ -75,7 +74,6 @@ def test_the_command_pulls_the_handle_back_toward_the_reference():
 def test_error_at_or_beyond_the_bound_saturates_flags_and_never_gives_nan():
     params = PpcParams(phi_fixed=0.0, rho_0=0.2, delta_0=0.05, delta_1=0.05)
     state = initial_state(params)
-    onsets = 0
     # the arm swept from the reference out past the bound and back, at speed
     for i, offset in enumerate(np.concatenate([np.linspace(0, 0.6, 150), np.linspace(0.6, 0, 150)])):
         q = (Q[0] + offset, Q[1] - 0.5 * offset)
