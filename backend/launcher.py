@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from backend.settings import Settings
+from devices.node import realtime
 from devices.sim.kinds import kind_for_device
 
 STOP_GRACE_S = 5.0
@@ -38,14 +39,14 @@ class Child:
 
     pid_path: Path | None = None
     realtime: bool = False  # a control-loop process: real-time scheduling
-    pinned: bool = True  # with realtime: kept on the last CPU (see realtime_priority)
+    pinned: bool = True  # with realtime: kept on the last CPU (devices.node.realtime)
 
     def start(self, env: dict[str, str]) -> None:
         log = open(self.log_path, "ab")
+        if self.realtime:  # the child applies it once started (devices.node.realtime), not during its imports
+            env = {**env, realtime.ENV: "pinned" if self.pinned else "spread"}
         self.process = subprocess.Popen(self.argv, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                        start_new_session=True,  # Ctrl-C reaches us; we stop the children
-                                        preexec_fn=(realtime_pinned if self.pinned else realtime_priority)
-                                        if self.realtime else None)
+                                        start_new_session=True)  # Ctrl-C reaches us; we stop the children
         log.close()
         self.started_at = time.monotonic()
         if self.pid_path is not None:  # for operators (and fault tests) that need to signal one process
@@ -56,33 +57,7 @@ class Child:
             self.process.terminate()
 
 
-REALTIME_PRIORITY = 10  # SCHED_FIFO, low among real-time priorities (kernel threads use 50 and up)
-REALTIME_NICE = -10  # where real-time scheduling is not allowed
-
-
 PINNED_DEVICES_MAX = 1  # one device's loops (~30 % of a core) fit on one CPU; more spread over all of them
-
-
-def realtime_pinned() -> None:
-    """:func:`realtime_priority` on the last CPU only: the web side and a local browser keep the others."""
-    cpus = sorted(os.sched_getaffinity(0))
-    if len(cpus) > 1:
-        os.sched_setaffinity(0, cpus[-1:])
-    realtime_priority()
-
-
-def realtime_priority() -> None:
-    """The device clock, the control loop and the bus router between them keep a 40 ms watchdog: on a busy
-    machine they must not wait behind the backend or a browser, so they run under SCHED_FIFO as control
-    loops do (all sleep between ticks; the kernel's real-time throttling keeps a share for everything else). Needs root or
-    CAP_SYS_NICE; otherwise a lower niceness, otherwise unchanged."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
-    except (OSError, AttributeError):
-        try:
-            os.nice(REALTIME_NICE)
-        except OSError:
-            pass
 
 
 def children_for(settings: Settings) -> list[Child]:

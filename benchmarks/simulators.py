@@ -9,7 +9,7 @@ no-op). Baseline, measured in the same run: the mock device (no physics) through
 
 Paced: each kind as its own ``python -m devices.sim`` process on a real Zenoh router for ``seconds``: first
 the PVSED alone (the baseline), then all simulators at once on this machine at normal priority, then all at
-once as ``make run`` starts several devices (``backend.launcher.realtime_priority``: SCHED_FIFO where permitted,
+once as ``make run`` starts several devices (``REHAB_REALTIME=spread``, ``devices.node.realtime``: SCHED_FIFO where permitted,
 spread over every CPU). Each process writes its clock's lateness statistics (how late each control
 tick started after its deadline) and its CPU time.
 """
@@ -17,6 +17,7 @@ tick started after its deadline) and its CPU time.
 from __future__ import annotations
 
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -82,8 +83,9 @@ def _free_port() -> int:
 
 
 def _paced(kinds: tuple[str, ...], seconds: float, endpoint: str, tmp: Path, realtime: bool = False) -> dict:
-    from backend.launcher import realtime_priority
+    from devices.node import realtime as rt
 
+    env = {**os.environ, rt.ENV: "spread"} if realtime else None
     procs = []
     for kind in kinds:
         stats = tmp / f"{kind}-{len(kinds)}-{realtime}.json"
@@ -91,7 +93,7 @@ def _paced(kinds: tuple[str, ...], seconds: float, endpoint: str, tmp: Path, rea
                "--mode", "client", "--connect", endpoint, "--duration-s", str(seconds), "--stats-json", str(stats),
                "--log-level", "WARNING"]
         procs.append((kind, stats, subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                                    preexec_fn=realtime_priority if realtime else None)))
+                                                    env=env)))
     result = {}
     for kind, stats, proc in procs:
         _, err = proc.communicate(timeout=seconds + 60)

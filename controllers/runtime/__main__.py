@@ -9,6 +9,7 @@ import threading
 
 from backend.settings import Settings
 from controllers.runtime.node import RuntimeNode
+from devices.node import realtime
 from devices.protocol.bus import open_session
 
 
@@ -27,6 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     session = open_session(mode=args.mode, connect=args.connect)
     node = RuntimeNode(session, args.device, Path(args.spool_dir))
     node.start()
+    realtime.apply_requested()  # after start-up: imports never run at real-time priority
     logging.getLogger("controllers.runtime").info("runtime for %s up, bus %s", args.device, args.connect)
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())

@@ -14,6 +14,7 @@ import threading
 
 import zenoh
 
+from devices.node import realtime
 from devices.node.clock import ClockStats, RealTimeClock
 from devices.node.node import DeviceNode
 from devices.node.transport import ZenohTransport
@@ -32,6 +33,7 @@ def serve(node: DeviceNode, session: zenoh.Session, stop: threading.Event,
                           max_behind_s=max(1, node.watchdog_periods // 4) * node.control_period)
     max_ticks = None if duration_s is None else int(round(duration_s * node.rate_hz))
     node.serving = True
+    realtime.apply_requested()  # now, not at exec: the imports and the session opening ran at normal priority
     try:
         gc.collect()
         gc.freeze()

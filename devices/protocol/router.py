@@ -13,6 +13,7 @@ import logging
 import signal
 import threading
 
+from devices.node import realtime
 from devices.protocol.bus import open_session, split_endpoints
 
 
@@ -27,6 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     if not split_endpoints(args.listen):
         parser.error("give at least one endpoint to listen on (REHAB_ZENOH_LISTEN or --listen)")
     session = open_session(mode="router", listen=args.listen)
+    realtime.apply_requested()
     logging.info("rehab bus router listening on %s", args.listen)
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
