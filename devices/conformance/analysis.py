@@ -218,11 +218,16 @@ def analyze_reference(refs: Sequence[tuple[float, ReferenceState]],
                       samples: Sequence[tuple[float, DeviceState]], info: DeviceInfo,
                       name: str = "reference_stream") -> CheckResult:
     """ReferenceState is optional; when published it must come at the device rate with each state's seq
-    and t, and hold ``dof`` angles (rad) and velocities (rad/s)."""
+    and t, and hold ``dof`` angles (rad) and velocities (rad/s). A device whose info lists its ``streams``
+    must publish the reference exactly when it lists it."""
     f = Findings(name)
     f.measure(references=len(refs), states=len(samples))
+    declared = "reference" in info.streams if info.streams else None
     if not refs:
-        return f.result("no reference stream published (optional)")
+        f.expect(not declared, "the info lists a reference stream, but none was published")
+        return f.result("no reference stream published (optional)" if declared is None
+                        else "no reference stream, as the info says")
+    f.expect(declared is not False, "references published, but the info's streams do not list them")
     period = 1.0 / info.rate_hz
     items = [r for _, r in refs]
     defects = seq_defects([r.seq for r in items])

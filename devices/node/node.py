@@ -215,7 +215,17 @@ class DeviceNode:
             torque_max=list(d.torque_max), stiffness_min=list(d.stiffness_min), stiffness_max=list(d.stiffness_max),
             emg_channels=list(d.emg_channels), emg_rate_hz=float(d.emg_rate_hz),
             command_interfaces=list(d.command_interfaces), model=dict(d.model), description=d.description,
-            extra=dict(d.extra))
+            extra=dict(d.extra), streams=self._streams(d))
+
+    def _streams(self, d) -> list[str]:
+        """What this node publishes: states always, the reference arm when the model has one, sEMG when
+        it lists channels."""
+        streams = ["state"]
+        if self.model.reference() is not None:
+            streams.append("reference")
+        if d.emg_channels:
+            streams.append("emg")
+        return streams
 
     def configure(self, config: dict[str, Any], timeout_s: float = 2.0) -> DeviceControlReply:
         """Apply the model's options while inactive. While ``serve`` runs the node (``self.serving``) the

@@ -75,6 +75,7 @@ class DeviceInfo(Message, frozen=True, kw_only=True, tag="device_info"):
     emg_channels: list[str] = []
     emg_rate_hz: NonNegative = 0.0  # Hz, 0 without sEMG
     command_interfaces: list[str] = []  # e.g. ["motor_torque", "stiffness"]
+    streams: list[Literal["state", "reference", "emg"]] = []  # what the device publishes ([] = not said)
     model: dict[str, float] = {}  # nominal plant parameters for model-based control (SI)
     description: str = ""
     extra: dict[str, Any] = {}  # simulator facts (virtual patient, impairment), vendor data

@@ -114,6 +114,19 @@ def test_reference_must_share_the_states_seq_and_t():
     assert "differs from its state's t" in analyze_reference(shifted, states, make_info()).detail
 
 
+def test_a_declared_reference_stream_must_be_published_and_only_then():
+    states = stream(n=200)
+    refs = [(w, ReferenceState(device_id="dev-1", seq=s.seq, t=s.t, q=[0.1], qd=[0.0])) for w, s in states]
+    with_ref = make_info(streams=["state", "reference", "emg"])
+    without_ref = make_info(streams=["state", "emg"])
+    assert analyze_reference(refs, states, with_ref).passed
+    assert analyze_reference([], states, without_ref).passed
+    missing = analyze_reference([], states, with_ref)
+    assert not missing.passed and "the info lists a reference stream, but none was published" in missing.detail
+    extra = analyze_reference(refs, states, without_ref)
+    assert not extra.passed and "the info's streams do not list them" in extra.detail
+
+
 def blocks(n: int = 50, size: int = 20, channels=("biceps", "triceps"), rate=1000.0, skip=(), t0_of=None):
     t0_of = t0_of or (lambda k: k * size / rate)
     return [(k * 0.02, EmgBlock(device_id="dev-1", seq=k, t0=t0_of(k), rate_hz=rate, channels=list(channels),
