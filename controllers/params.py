@@ -92,6 +92,25 @@ def validate(schema: Mapping[str, Any], values: Mapping[str, Any], *, what: str 
     return {k: check_value(k, v, props[k]) for k, v in values.items()}
 
 
+def validate_merged(schema: Mapping[str, Any], values: Mapping[str, Any] | None, *, what: str,
+                    ordered: tuple[tuple[str, str], ...] = (),
+                    at_least: frozenset[tuple[str, str]] = frozenset()) -> tuple[dict[str, Any], dict[str, Any]]:
+    """:func:`validate`, then every property's value with the defaults filled in, and the ``ordered`` pairs
+    (lo, hi) checked: hi must be above lo (at least lo for the pairs in ``at_least``). Returns
+    ``(given, merged)``."""
+    given = validate(schema, values or {}, what=what)
+    props = schema["properties"]
+    merged = {k: given.get(k, p["default"]) for k, p in props.items()}
+    for lo_key, hi_key in ordered:
+        inclusive = (lo_key, hi_key) in at_least
+        if not (merged[hi_key] >= merged[lo_key] if inclusive else merged[hi_key] > merged[lo_key]):
+            unit = props[hi_key].get("unit", "")
+            word = "at least" if inclusive else "above"
+            raise ParameterError(f"{hi_key} = {fmt(merged[hi_key])} must be {word} {lo_key} = {fmt(merged[lo_key])}"
+                                 + (f" ({unit})" if unit else ""), parameter=hi_key)
+    return given, merged
+
+
 def defaults(schema: Mapping[str, Any]) -> dict[str, Any]:
     """The ``default`` of every property."""
     return {k: p["default"] for k, p in schema["properties"].items() if "default" in p}

@@ -12,7 +12,7 @@ from dataclasses import fields
 from typing import Any, Mapping
 
 from ..musculoskeletal.elbow import ElbowModel
-from ..params import ParameterError, fmt, validate
+from ..params import validate_merged
 from .arm import ArmModel
 from .controller import MODES, PpcParams
 
@@ -122,17 +122,9 @@ def make_ppc_params(values: Mapping[str, Any] | None = None) -> PpcParams:
     """Validate a parameter dict (unknown keys and out-of-range values raise ParameterError naming the
     parameter and the bound) and build PpcParams."""
     schema = params_schema()
-    given = validate(schema, values or {}, what="controller 'prescribed_performance'")
+    _, merged = validate_merged(schema, values, what="controller 'prescribed_performance'", ordered=_ORDERED,
+                                at_least=frozenset(_ORDERED) - frozenset(_STRICT))
     props = schema["properties"]
-    merged = {k: given.get(k, p["default"]) for k, p in props.items()}
-    for lo_key, hi_key in _ORDERED:
-        strict = (lo_key, hi_key) in _STRICT
-        ok = merged[hi_key] > merged[lo_key] if strict else merged[hi_key] >= merged[lo_key]
-        if not ok:
-            unit = props[hi_key]["unit"]
-            word = "above" if strict else "at least"
-            raise ParameterError(f"{hi_key} = {fmt(merged[hi_key])} must be {word} {lo_key} = {fmt(merged[lo_key])}"
-                                 + (f" ({unit})" if unit else ""), parameter=hi_key)
     arm = ArmModel(**{k: merged[k] for k in _ARM})
     elbow = ElbowModel.for_subject(merged["body_mass_kg"], merged["forearm_hand_length_m"])
     kw = {k: merged[k] for k in props if k not in _ARM and k not in _SUBJECT}

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..params import ParameterError, fmt, validate
+from ..params import ParameterError, fmt, validate_merged
 from .controller import MappingParams
 from .stiffness import MODES
 
@@ -103,14 +103,7 @@ def make_mapping_params(values: Mapping[str, Any] | None = None, *, T_F: Any = N
     """Validate a parameter dict (unknown keys and out-of-range values raise ParameterError naming the
     parameter and its bound) and build MappingParams; T_F, T_c optional 2 × 4 matrices (paper's by default)."""
     schema = params_schema()
-    given = validate(schema, values or {}, what="controller 'stiffness_mapping'")
-    props = schema["properties"]
-    merged = {k: given.get(k, p["default"]) for k, p in props.items()}
-    for lo_key, hi_key in _ORDERED:
-        if not merged[hi_key] > merged[lo_key]:
-            unit = props[hi_key]["unit"]
-            raise ParameterError(f"{hi_key} = {fmt(merged[hi_key])} must be above {lo_key} = {fmt(merged[lo_key])}"
-                                 + (f" ({unit})" if unit else ""), parameter=hi_key)
+    given, merged = validate_merged(schema, values, what="controller 'stiffness_mapping'", ordered=_ORDERED)
     if merged["lc1"] > merged["L1"] or merged["lc2"] > merged["L2"]:
         name = "lc1" if merged["lc1"] > merged["L1"] else "lc2"
         link = "L1" if name == "lc1" else "L2"

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any, Mapping
 
-from ..params import ParameterError, fmt, validate
+from ..params import validate_merged
 from .controller import TpiParams
 from .index import MODES
 
@@ -96,14 +96,7 @@ def params_schema() -> dict[str, Any]:
 def make_tpi_params(values: Mapping[str, Any] | None = None) -> TpiParams:
     """Validate a parameter dict (unknown keys and out-of-range values raise ParameterError) and build TpiParams."""
     schema = params_schema()
-    given = validate(schema, values or {}, what="controller 'tpi'")
-    props = schema["properties"]
-    merged = {k: given.get(k, p["default"]) for k, p in props.items()}
-    for lo_key, hi_key in _ORDERED:
-        if not merged[hi_key] > merged[lo_key]:
-            unit = props[hi_key]["unit"]
-            raise ParameterError(f"{hi_key} = {fmt(merged[hi_key])} must be above {lo_key} = {fmt(merged[lo_key])}"
-                                 + (f" ({unit})" if unit else ""), parameter=hi_key)
+    given, merged = validate_merged(schema, values, what="controller 'tpi'", ordered=_ORDERED)
     fieldset = {k: v for k, v in given.items() if k not in _SUBJECT}
     if any(k in given for k in _SUBJECT):
         return TpiParams.for_subject(merged["body_mass_kg"], merged["forearm_hand_length_m"], **fieldset)
