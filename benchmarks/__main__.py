@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks import closed_loop, controller_ticks, recording, simulators
+from benchmarks import closed_loop, controller_ticks, recording, runtime_timing, simulators
 
 
 def _postgres_database() -> str | None:
@@ -87,8 +87,16 @@ def _controller_ticks(quick: bool) -> dict:
     return controller_ticks.run(seconds=ticks_s, warmup_s=0.5 if quick else 2.0)
 
 
+def _runtime_timing(quick: bool) -> dict:
+    session_s = 2.0 if quick else 60.0
+    print(f"runtime timing over the bus (device, runtime and router processes; {session_s:g} s per scenario)…",
+          flush=True)
+    return runtime_timing.run(seconds=session_s)
+
+
 SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _simulators_paced,
-            "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording}
+            "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording,
+            "runtime_timing": _runtime_timing}
 
 
 def main() -> int:

@@ -20,6 +20,7 @@ import sys
 import threading
 import time
 
+from devices.node.gcstats import GcPauses
 from devices.node.node import DeviceNode
 
 log = logging.getLogger("devices.node")
@@ -67,7 +68,8 @@ def bus_parser(prog: str, description: str, rate_hz: float | None = 500.0) -> ar
     parser.add_argument("--mode", default=settings.zenoh_mode, choices=("peer", "client"))
     parser.add_argument("--duration-s", type=float, default=None, help="stop after this many seconds")
     parser.add_argument("--stats-json", default=None, metavar="PATH",
-                        help="on exit, write the clock's lateness statistics and the process's CPU time as JSON")
+                        help="on exit, write the clock's lateness statistics, the command timing (on-time ticks, "
+                             "state → command latency), GC pauses and the process's CPU time as JSON")
     parser.add_argument("--log-level", default="INFO")
     return parser
 
@@ -103,12 +105,16 @@ def make_node(model, args: argparse.Namespace, physics_rate_hz: float | None = N
     return node
 
 
-def write_stats(path: str, node: DeviceNode, stats, wall_s: float, cpu_s: float) -> None:
-    """The run's numbers for benchmarks: clock statistics, wall and CPU time (s), command counters."""
+def write_stats(path: str, node: DeviceNode, stats, wall_s: float, cpu_s: float, gc_pauses: GcPauses | None = None) -> None:
+    """The run's numbers for benchmarks: clock statistics, wall and CPU time (s), command counters, the
+    command timing (``devices.node.timing``) and the GC pauses (``devices.node.gcstats``)."""
     report = {"device_id": node.device_id, "kind": node.info.kind, "rate_hz": node.rate_hz,
               "physics_rate_hz": node.physics_rate_hz, "wall_s": wall_s, "cpu_s": cpu_s,
               "cpu_fraction": cpu_s / wall_s if wall_s > 0 else 0.0, **dataclasses.asdict(stats),
-              "commands": {k: node.stats[k] for k in ("received", "applied", "ignored", "stale", "saturated")}}
+              "commands": {k: node.stats[k] for k in ("received", "applied", "ignored", "stale", "saturated",
+                                                      "watchdog_trips")},
+              "status": node.status, "command_timing": node.timing.summary(),
+              "gc": gc_pauses.summary() if gc_pauses is not None else None}
     with open(path, "w", encoding="utf-8") as f:
         json.dump(report, f, indent=2)
 
@@ -127,12 +133,14 @@ def run(node: DeviceNode, args: argparse.Namespace, stop: threading.Event, detai
         log.info("device %s stopped before the bus was reachable (%s %s)", node.device_id, args.mode, args.connect)
         return 0
     wall0, cpu0 = time.monotonic(), time.process_time()
+    gc_pauses = GcPauses()
     try:
-        stats = serve(node, session, stop, duration_s=args.duration_s)
+        stats = serve(node, session, stop, duration_s=args.duration_s, gc_pauses=gc_pauses)
     finally:
         session.close()
     if getattr(args, "stats_json", None):
-        write_stats(args.stats_json, node, stats, wall_s=time.monotonic() - wall0, cpu_s=time.process_time() - cpu0)
+        write_stats(args.stats_json, node, stats, wall_s=time.monotonic() - wall0, cpu_s=time.process_time() - cpu0,
+                    gc_pauses=gc_pauses)
     commands = {k: node.stats[k] for k in ("received", "applied", "ignored", "stale", "saturated")}
     log.info("device %s stopped: %s; commands %s dropped=%d %s", node.device_id, stats.line(),
              " ".join(f"{k}={v}" for k, v in commands.items()), node.drops.total, dict(node.drops.snapshot()))

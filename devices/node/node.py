@@ -21,6 +21,10 @@ the actuator and counted (``stats["saturated"]``). Commands are only applied whi
 ``protective_stop`` flag is honoured while active. A command with a seq not above the last applied one
 is stale (counted, not applied, does not feed the watchdog); after ``activate`` any seq is accepted again.
 
+Command timing (``self.timing``, ``devices.node.timing``): each state published while active is stamped
+(``time.perf_counter``), the first command answering it stamped on arrival, and at the next tick's intake
+the node decides whether the command it applies answers the previous state (on time) or not (late).
+
 ``missed_periods`` in the state counts control periods since the later of the last applied command and the
 last activation (in every status); ``last_command_seq`` is -1 until a command was applied.
 """
@@ -30,6 +34,7 @@ from __future__ import annotations
 import logging
 import math
 import threading
+import time
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -48,6 +53,7 @@ from devices.protocol.messages import (
 )
 from devices.node.lifecycle import transition
 from devices.node.model import Actuation, DeviceModel
+from devices.node.timing import CommandTiming
 
 log = logging.getLogger("devices.node")
 
@@ -106,6 +112,7 @@ class DeviceNode:
         self.control_drops = DropCounter(f"device {device_id} control")
         self.stats: Counter[str] = Counter()
         self.listeners: list[StatusListener] = []
+        self.timing = CommandTiming()
 
         self._lock = threading.Lock()
         self._status = "inactive"
@@ -160,6 +167,7 @@ class DeviceNode:
 
     def on_command(self, payload) -> None:
         """A payload received on the command key: decoded, validated, kept as the newest command."""
+        arrived = time.perf_counter()
         command = self.drops.decode(self.key_command, payload, Command)
         if command is None:
             return
@@ -171,6 +179,7 @@ class DeviceNode:
             if values and len(values) != self.dof:
                 self.drops.record("wrong_dof", f"{name} has {len(values)} values for {self.dof} DOF")
                 return
+        self.timing.arrived(command.state_seq, arrived)
         with self._lock:
             self.stats["received"] += 1
             if self._pending is not None and self._pending.protective_stop and not command.protective_stop:
@@ -196,6 +205,7 @@ class DeviceNode:
                     self._held = None
                     self._actuation = self._safe
                     self._activated = True
+                    self.timing.armed = False  # counting resumes with the first command of this activation
                 elif op == "estop":
                     self._set_status_locked("estop", f"estop: {reason or 'requested'}")
                 elif op == "protective_stop" and step.status == "protective_stop" and before != "protective_stop":
@@ -304,12 +314,15 @@ class DeviceNode:
                 self.stats["estop_input"] += 1
                 self._set_status_locked("estop", "estop: the E-stop button was pressed")
             command, self._pending = self._pending, None
+            applied = None  # the state_seq of the command applied this tick
             if self._status == "active":
                 if command is not None and command.protective_stop:  # a stop request is never stale
                     self.stats["applied"] += 1
                     self._set_status_locked("protective_stop", f"command {command.seq} requested a protective stop")
                 elif command is not None and (self._accept_any or command.seq > self._last_seq):
                     self._accept_locked(command)
+                    applied = command.state_seq
+                    self.timing.armed = True
                 else:
                     if command is not None:
                         self.stats["stale"] += 1
@@ -325,6 +338,8 @@ class DeviceNode:
                     self.stats["ignored"] += 1
                 if self._counting:
                     self._missed += 1
+            if self._status == "active" and self.timing.last_published == self._seq - 1:
+                self.timing.judge(applied, self._seq - 1)  # did the answer to the previous state make it?
 
         measurement = self.model.measure()
         if not all(math.isfinite(v) for v in measurement.q) or not all(math.isfinite(v) for v in measurement.qd):
@@ -346,6 +361,8 @@ class DeviceNode:
                 motor_q=measurement.motor_q, motor_qd=measurement.motor_qd, stiffness=measurement.stiffness,
                 stiffness_actuator=measurement.stiffness_actuator, interaction=measurement.interaction,
                 last_command_seq=last_seq, missed_periods=missed, reason=reason)
+            if status == "active" and self.timing.armed:
+                self.timing.published(seq)
             self._send(self.key_state, state)
             reference = self.model.reference()
             if reference is not None:

@@ -1,7 +1,8 @@
 """Serving a device node on a Zenoh session in real time until asked to stop.
 
 ``serve`` declares the node's bus entities, freezes the start-up heap (``gc.freeze()``: the collector then
-never rescans the long-lived objects, which keeps its pauses short), paces ``node.tick()`` with the
+never rescans the long-lived objects, which keeps its pauses short), starts the optional GC-pause recorder
+(``devices.node.gcstats``) after that freeze, paces ``node.tick()`` with the
 :class:`RealTimeClock` and undeclares everything on the way out. Signals are installed by the caller
 (the CLI): they only set the stop event, the loop ends within one control period.
 """
@@ -16,6 +17,7 @@ import zenoh
 
 from devices.node import realtime
 from devices.node.clock import ClockStats, RealTimeClock
+from devices.node.gcstats import GcPauses
 from devices.node.node import DeviceNode
 from devices.node.transport import ZenohTransport
 
@@ -23,7 +25,7 @@ log = logging.getLogger("devices.node")
 
 
 def serve(node: DeviceNode, session: zenoh.Session, stop: threading.Event,
-          duration_s: float | None = None) -> ClockStats:
+          duration_s: float | None = None, gc_pauses: GcPauses | None = None) -> ClockStats:
     """Run ``node`` in real time on ``session`` until ``stop`` is set (or ``duration_s`` device seconds)."""
     transport = ZenohTransport(session, node)
     # Catching up after a stall runs ticks back to back, when no runtime can answer them: a burst of
@@ -37,6 +39,8 @@ def serve(node: DeviceNode, session: zenoh.Session, stop: threading.Event,
     try:
         gc.collect()
         gc.freeze()
+        if gc_pauses is not None:
+            gc_pauses.start()
         clock.start()
         while not stop.is_set():
             node.tick()
@@ -45,6 +49,8 @@ def serve(node: DeviceNode, session: zenoh.Session, stop: threading.Event,
             clock.wait()
     finally:
         node.serving = False
+        if gc_pauses is not None:
+            gc_pauses.stop()
         transport.close()
         gc.unfreeze()
     stats = clock.stats()
