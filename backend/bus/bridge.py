@@ -1,7 +1,7 @@
 """The backend's Zenoh session.
 
-It is a client of the bus router (``REHAB_ZENOH_CONNECT``), follows device and runtime liveliness,
-follows device and runtime liveliness, keeps each device's info and latest state, forwards control
+It is a client of the bus router (``REHAB_ZENOH_CONNECT``), holds the backend's liveliness token (runtimes
+follow it for the backend-loss policy), follows device and runtime liveliness, keeps each device's info and latest state, forwards control
 queries to runtimes, and hands every telemetry batch and session event to its sinks (the recorder and
 the live hub). Zenoh callbacks only decode and hand over; nothing here blocks the network threads.
 """
@@ -9,6 +9,9 @@ the live hub). Zenoh callbacks only decode and hand over; nothing here blocks th
 from __future__ import annotations
 
 import logging
+import os
+import re
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -23,6 +26,7 @@ from devices.protocol import (
     InfoRequest,
     RuntimeReply,
     RuntimeRequest,
+    RuntimeStatus,
     SessionEvent,
     SpoolReply,
     SpoolRequest,
@@ -78,10 +82,13 @@ class BusBridge:
         self.devices: dict[str, DeviceEntry] = {}
         self._lock = threading.Lock()
         self._runtime_lost_sinks: list[Callable[[str], None]] = []
+        self._runtime_found_sinks: list[Callable[[str], None]] = []
         self._telemetry_sinks = [on_telemetry] if on_telemetry else []
         self._event_sinks = [on_event] if on_event else []
         self.z = open_session(mode=mode, listen=listen, connect=connect, connect_timeout_ms=CONNECT_TIMEOUT_MS)
+        self.instance = re.sub(r"[^A-Za-z0-9_\-.]", "-", f"{socket.gethostname()}-{os.getpid()}")[:64]
         self._handles = [
+            self.z.liveliness().declare_token(keys.backend_alive(self.instance)),
             self.z.liveliness().declare_subscriber(keys.ALL_DEVICES_ALIVE, self._on_device_alive, history=True),
             self.z.liveliness().declare_subscriber(keys.ALL_RUNTIMES_ALIVE, self._on_runtime_alive, history=True),
         ]
@@ -113,6 +120,10 @@ class BusBridge:
     def add_runtime_lost_sink(self, sink: Callable[[str], None]) -> None:
         """``sink(device_id)`` when a device's control runtime leaves the bus."""
         self._runtime_lost_sinks.append(sink)
+
+    def add_runtime_found_sink(self, sink: Callable[[str], None]) -> None:
+        """``sink(device_id)`` when a device's control runtime joins the bus (a restart, or the bus back)."""
+        self._runtime_found_sinks.append(sink)
 
     def close(self) -> None:
         for handle in self._handles:
@@ -158,6 +169,9 @@ class BusBridge:
         log.info("runtime of %s %s", device_id, "online" if entry.runtime_online else "offline")
         if was_online and not entry.runtime_online:
             for sink in self._runtime_lost_sinks:
+                sink(device_id)
+        if entry.runtime_online and not was_online:
+            for sink in self._runtime_found_sinks:
                 sink(device_id)
 
     def _on_state(self, sample: zenoh.Sample) -> None:
@@ -207,10 +221,19 @@ class BusBridge:
         raise RuntimeUnavailable(f"the runtime of device {device_id} did not answer within {timeout:.0f} s; "
                                  f"check that its control runtime process is running")
 
-    def fetch_spool(self, session_id: str, from_seq: int, timeout: float = 3.0) -> SpoolReply | None:
+    def runtime_status(self, device_id: str, timeout: float = 2.0) -> RuntimeStatus | None:
+        """The runtime's status, None when it does not answer."""
+        try:
+            return self.runtime_request(device_id, RuntimeRequest(op="status"), timeout).status
+        except RuntimeUnavailable:
+            return None
+
+    def fetch_spool(self, session_id: str, from_seq: int, from_event_seq: int = -1,
+                    timeout: float = 3.0) -> SpoolReply | None:
+        """Batches from ``from_seq`` on (a page) and events from ``from_event_seq`` on (-1: none)."""
         key = keys.session_spool(session_id)
-        for reply in self.z.get(key, payload=encode(SpoolRequest(session_id=session_id, from_seq=from_seq)),
-                                timeout=timeout):
+        request = SpoolRequest(session_id=session_id, from_seq=from_seq, from_event_seq=from_event_seq)
+        for reply in self.z.get(key, payload=encode(request), timeout=timeout):
             if reply.ok is not None:
                 return self.drops.decode(key, reply.ok.payload.to_bytes(), SpoolReply)
         return None

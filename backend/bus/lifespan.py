@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import threading
 
 import zenoh
 from collections.abc import AsyncIterator
@@ -18,6 +19,8 @@ from backend.settings import Settings
 from backend.viewer.service import ViewerService
 
 log = logging.getLogger("backend.bus")
+
+RECONCILE_AFTER_S = 2.0
 
 
 @asynccontextmanager
@@ -35,14 +38,21 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     except zenoh.ZError as exc:
         raise RuntimeError(f"no Zenoh router answers at {settings.zenoh_connect}: start one "
                            f"(`python -m devices.protocol.router`, or `make run`) — {exc}") from None
-    recorder = Recorder(app.state.sessionmaker, fetch_spool=bridge.fetch_spool, on_session_ended=hub.publish_status)
+    recorder = Recorder(app.state.sessionmaker, fetch_spool=bridge.fetch_spool, on_session_ended=hub.publish_status,
+                        runtime_status=bridge.runtime_status)
     recorder.start()
+    # sessions the database calls live (the backend restarted mid-session): once liveliness has settled,
+    # fill their gaps from the runtimes' spools and close those that ended meanwhile
+    reconcile = threading.Timer(RECONCILE_AFTER_S, recorder.submit_reconcile)
+    reconcile.daemon = True
+    reconcile.start()
     viewer = ViewerService(settings.viewer_port) if settings.viewer_enabled else None
     bridge.add_telemetry_sink(recorder.submit_batch)
     bridge.add_telemetry_sink(hub.publish_batch)
     bridge.add_event_sink(recorder.submit_event)
     bridge.add_event_sink(hub.publish_event)
     bridge.add_runtime_lost_sink(recorder.submit_runtime_lost)
+    bridge.add_runtime_found_sink(recorder.submit_runtime_found)
     if viewer is not None:
         bridge.add_telemetry_sink(viewer.on_batch)
     app.state.bus, app.state.recorder, app.state.live, app.state.viewer = bridge, recorder, hub, viewer
@@ -51,6 +61,7 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     try:
         yield
     finally:
+        reconcile.cancel()
         await asyncio.to_thread(bridge.close)
         await asyncio.to_thread(recorder.close)
         if viewer is not None:

@@ -3,7 +3,10 @@
 Zenoh callbacks hand batches and events to ``submit_*``; one writer thread groups each session's
 batches into chunks of about a second (``CHUNK_BATCHES``) and inserts them. Chunks are idempotent on
 (session, seq): a batch already stored (re-sent, or fetched again from the runtime's spool) is skipped.
-When a session ends, missing sequence numbers are fetched from the runtime's spool.
+Gaps are filled from the runtime's spool (telemetry and events): when a session ends, when a batch
+arrives whose seq jumps past the last one seen (a backend restarted mid-session, or a bus outage), and at
+start-up for every session the database still calls live (``submit_reconcile``): a session the runtime no
+longer runs is then closed with the end its spool recorded, or faulted with the reason.
 """
 
 from __future__ import annotations
@@ -23,13 +26,15 @@ from backend.db.base import utcnow
 from backend.db.models import SessionEvent as EventRow
 from backend.db.models import TelemetryChunk, TherapySession
 from backend.recorder.chunks import encode_chunk
-from devices.protocol import SessionEvent, SpoolReply, TelemetryBatch
+from devices.protocol import RuntimeStatus, SessionEvent, SpoolReply, TelemetryBatch
 
 log = logging.getLogger(__name__)
 
 CHUNK_BATCHES = 50  # ~1 s at 50 batches/s
 FLUSH_AFTER_S = 1.0  # a partial chunk is written once its oldest batch waited this long
 END_KINDS = {"stopped": "stopped", "faulted": "faulted"}
+STATUS_KINDS = {"paused": "paused", "resumed": "running"}  # a live session's status follows these events
+LIVE = ("running", "paused")
 
 
 @dataclass
@@ -41,10 +46,14 @@ class _Pending:
 
 class Recorder:
     def __init__(self, sessions: sessionmaker[Session],
-                 fetch_spool: Callable[[str, int], SpoolReply | None] | None = None,
-                 on_session_ended: Callable[[str, str], None] | None = None):
+                 fetch_spool: Callable[..., SpoolReply | None] | None = None,
+                 on_session_ended: Callable[[str, str], None] | None = None,
+                 runtime_status: Callable[[str], RuntimeStatus | None] | None = None):
         self.sessions = sessions
-        self.fetch_spool = fetch_spool
+        self.fetch_spool = fetch_spool  # (bus session id, from_seq, from_event_seq) -> SpoolReply | None
+        self.runtime_status = runtime_status  # device id -> its runtime's status, None when it does not answer
+        self.last_seen: dict[int, int] = {}  # newest batch seq seen live per session (gap detection)
+        self._catching_up = False
         self.on_session_ended = on_session_ended  # (bus session id, "stopped" | "faulted")
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.pending: dict[int, _Pending] = {}
@@ -74,6 +83,16 @@ class Recorder:
         self._idle.clear()
         self.inbox.put(("runtime_lost", device_id))
 
+    def submit_runtime_found(self, device_id: str) -> None:
+        """A device's runtime joined the bus: its latest session's spool may hold what was not received."""
+        self._idle.clear()
+        self.inbox.put(("runtime_found", device_id))
+
+    def submit_reconcile(self) -> None:
+        """Check every session the database calls live against its runtime (call once the bus is up)."""
+        self._idle.clear()
+        self.inbox.put(("reconcile", ""))
+
     def wait_idle(self, timeout: float = 5.0) -> bool:
         """Block until everything submitted so far is written (tests, shutdown)."""
         self.inbox.put(None)
@@ -92,6 +111,10 @@ class Recorder:
                     self._add(item)
                 elif isinstance(item, SessionEvent):
                     self._store_event(item)
+                elif isinstance(item, tuple) and item[0] == "reconcile":
+                    self._reconcile()
+                elif isinstance(item, tuple) and item[0] == "runtime_found":
+                    self._runtime_found(item[1])
                 elif isinstance(item, tuple):
                     self._runtime_lost(item[1])
                 self._flush_due(force=item is None)
@@ -112,6 +135,10 @@ class Recorder:
         if pk is None:
             return
         pending = self.pending.setdefault(pk, _Pending())
+        previous = self.last_seen.get(pk)
+        self.last_seen[pk] = batch.seq if previous is None else max(previous, batch.seq)
+        if batch.seq > (previous if previous is not None else -1) + 1:  # a jump: fill what came before
+            self._catch_up(pk, upto=batch.seq)
         if not pending.batches:
             pending.since = time.monotonic()
         pending.batches.append(batch)
@@ -170,7 +197,7 @@ class Recorder:
         session.sample_count = (session.sample_count or 0) + int(t.size)
         session.last_seq = max(session.last_seq, run[-1].seq)
 
-    def _store_event(self, event: SessionEvent) -> None:
+    def _store_event(self, event: SessionEvent, caught_up: bool = False) -> None:
         pk = self._session_pk(event.session_id)
         if pk is None:
             return
@@ -179,7 +206,9 @@ class Recorder:
             pending = self.pending.get(pk)
             if pending and pending.batches:
                 self._write(pk, pending)
-            self._fill_gaps(pk, event)
+            last_seq = int(event.data.get("last_seq", -1))
+            if last_seq >= 0 and not caught_up:
+                self._catch_up(pk, upto=last_seq + 1)
         with self.sessions() as db:
             session = db.get(TherapySession, pk)
             if session is None:
@@ -190,6 +219,8 @@ class Recorder:
                 db.add(EventRow(session_id=pk, seq=event.seq, t=event.t if math.isfinite(event.t) else None,
                                 wall_time=event.wall_time,
                                 kind=event.kind, message=event.message, data=dict(event.data)))
+            if event.kind in STATUS_KINDS and session.status in LIVE:
+                session.status = STATUS_KINDS[event.kind]
             if end_state and session.status not in ("stopped", "faulted"):
                 session.status = end_state
                 session.stopped_at = utcnow()
@@ -217,27 +248,78 @@ class Recorder:
             if self.on_session_ended:
                 self.on_session_ended(bus_id, "faulted")
 
-    def _fill_gaps(self, pk: int, event: SessionEvent) -> None:
-        last_seq = int(event.data.get("last_seq", -1))
-        if last_seq < 0 or self.fetch_spool is None:
-            return
+    def _catch_up(self, pk: int, upto: int | None) -> bool:
+        """Fetch from the runtime's spool the batches below ``upto`` (every one when None) and the events
+        this database lacks; False when the spool did not answer."""
+        if self.fetch_spool is None or self._catching_up:
+            return False
+        self._catching_up = True
+        try:
+            with self.sessions() as db:
+                stored = _stored_seqs(db, pk)
+                stored_events = set(db.scalars(select(EventRow.seq).where(EventRow.session_id == pk)))
+            pending = self.pending.get(pk)
+            stored.update(b.seq for b in (pending.batches if pending else ()))
+            from_seq = next(seq for seq in range(len(stored) + 1) if seq not in stored)
+            first_event = next(seq for seq in range(len(stored_events) + 1) if seq not in stored_events)
+            reply = self.fetch_spool(str(pk), from_seq, first_event)
+            if reply is None or reply.error:
+                log.warning("session %s: the runtime's spool did not answer (%s)", pk,
+                            reply.error if reply else "no reply")
+                return False
+            events = [e for e in reply.events if e.seq not in stored_events]
+            ended = any(e.kind in END_KINDS for e in events)  # then the spool holds the whole session
+            limit = reply.last_seq if upto is None or ended else min(upto - 1, reply.last_seq)
+            fetched = 0
+            while reply is not None and reply.batches and from_seq <= limit:
+                fresh = [b for b in reply.batches if b.seq not in stored and b.seq <= limit]
+                if fresh:
+                    self._write(pk, _Pending(batches=fresh))
+                    stored.update(b.seq for b in fresh)
+                    fetched += len(fresh)
+                from_seq = reply.batches[-1].seq + 1
+                reply = self.fetch_spool(str(pk), from_seq) if from_seq <= limit else None
+            if pending is not None:
+                pending.stored = None  # reload: the spool's batches are stored now
+            if fetched:
+                log.info("session %s: %d batches filled from the runtime's spool", pk, fetched)
+        finally:
+            self._catching_up = False
+        for event in events:
+            self._store_event(event, caught_up=True)
+        return True
+
+    def _runtime_found(self, device_id: str) -> None:
         with self.sessions() as db:
-            stored = _stored_seqs(db, pk)
-        missing = {seq for seq in range(last_seq + 1) if seq not in stored}
-        if not missing:
-            return
-        log.info("session %s: %d batches missing, fetching from the runtime's spool", pk, len(missing))
-        from_seq = min(missing)
-        while from_seq <= last_seq:
-            reply = self.fetch_spool(str(pk), from_seq)
-            if reply is None or not reply.batches:
-                log.warning("session %s: spool gave nothing from seq %d", pk, from_seq)
-                return
-            pending = self.pending.setdefault(pk, _Pending())
-            pending.stored = None
-            pending.batches = [b for b in reply.batches if b.seq in missing]
-            self._write(pk, pending)
-            from_seq = reply.batches[-1].seq + 1
+            latest = db.scalar(select(TherapySession.id).where(TherapySession.device_id == device_id,
+                                                               TherapySession.started_at.is_not(None))
+                               .order_by(TherapySession.id.desc()).limit(1))
+        if latest is not None:
+            self._catch_up(latest, upto=None)
+
+    def _reconcile(self) -> None:
+        with self.sessions() as db:
+            live = [(s.id, s.device_id) for s in db.scalars(select(TherapySession).where(
+                TherapySession.status.in_(LIVE)))]
+        for pk, device_id in live:
+            self._catch_up(pk, upto=None)
+            status = self.runtime_status(device_id) if self.runtime_status else None
+            with self.sessions() as db:
+                session = db.get(TherapySession, pk)
+                if session is None or session.status not in LIVE:
+                    continue  # its spool held its end
+                if status is not None and status.session_id == str(pk) and status.state in LIVE:
+                    session.status = status.state
+                    db.commit()
+                    continue
+                now = "is not on the bus" if status is None else f"is {status.state}"
+                session.status, session.stopped_at = "faulted", utcnow()
+                session.fault_reason = (f"the session ended while the backend was away (the runtime of {device_id} "
+                                        f"{now}); its recorded data is kept")
+                db.commit()
+            log.warning("session %s faulted at reconciliation", pk)
+            if self.on_session_ended:
+                self.on_session_ended(str(pk), "faulted")
 
 
 def _stored_seqs(db: Session, pk: int) -> set[int]:

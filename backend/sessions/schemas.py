@@ -13,6 +13,9 @@ class SessionCreate(BaseModel):
     device_id: str = Field(min_length=1, max_length=64)
     controller: str = Field(min_length=1, max_length=64)
     params: dict[str, Any] = Field(default_factory=dict)
+    supervision: Literal["local", "remote"] = Field(
+        "remote", description="local: a therapist is at the device; remote: steered from the dashboard only "
+                              "(the session pauses when the backend is gone for 5 s; docs/safety.md)")
 
 
 class ModeChange(BaseModel):

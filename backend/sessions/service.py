@@ -106,7 +106,7 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
     db.add(session)
     db.commit()
     request = RuntimeRequest(op="start", session_id=str(session.id), controller=body.controller,
-                             params=body.params, patient=patient_profile(patient))
+                             params=body.params, patient=patient_profile(patient), supervision=body.supervision)
     try:
         reply = await ask_runtime(bridge, body.device_id, request, timeout)
         if not reply.ok:
@@ -118,7 +118,7 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
     session.status, session.started_at = "running", utcnow()
     record(db, user, "session.start", "session", session.id, None,
            {"patient_id": patient.id, "device_id": body.device_id, "controller": body.controller,
-            "params": body.params})
+            "params": body.params, "supervision": body.supervision})
     db.commit()
     return session
 

@@ -3,6 +3,14 @@
 Threads: Zenoh's callbacks only enqueue raw payloads; one loop thread decodes them (malformed ones are
 counted and dropped), runs the session and publishes commands, telemetry and events, and answers control
 queries (a query is replied from the loop thread, so requests and control ticks never race).
+
+States: idle → calibrating (an MVC trial; the device stays inactive and compliant) → idle, and
+idle → running ⇄ paused → idle (stopped), with faulted from running or paused (left by ``reset``).
+
+The backend-loss policy (docs/safety.md): the runtime follows the backends' liveliness tokens. When the last
+backend leaves mid-session, a ``backend_lost`` event is spooled; a ``local`` session (a therapist at the
+device) keeps running, a ``remote`` one is paused after BACKEND_GRACE_S and stays paused until a therapist
+resumes it. Telemetry and events are spooled throughout, so the backend fills the gap when it returns.
 """
 
 from __future__ import annotations
@@ -16,6 +24,7 @@ from pathlib import Path
 
 import zenoh
 
+from controllers.runtime.calibration import MvcCalibration
 from controllers.runtime.session import SessionLoop
 from controllers.runtime.spool import Spool
 from devices.protocol import (
@@ -43,6 +52,7 @@ log = logging.getLogger("controllers.runtime")
 
 DEVICE_QUERY_TIMEOUT_S = 2.0
 STATE_TIMEOUT_S = 1.0  # a running session faults when the device sends no state for this long
+BACKEND_GRACE_S = 5.0  # a remote-supervised session pauses when no backend is on the bus for this long
 
 
 IDLE_STATE_DECIMATION = 25  # states kept while idle: 20 per second at 500 Hz
@@ -59,7 +69,7 @@ class RuntimeNode:
     def __init__(self, session: zenoh.Session, device_id: str, spool_dir: Path):
         self.z = session
         self.device_id = keys.check_id(device_id)
-        self.spool_dir = spool_dir
+        self.spool_dir = spool_dir / self.device_id  # one folder per device: a runtime answers for its own
         self.drops = DropCounter(f"runtime {device_id}")
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.state = "idle"
@@ -70,10 +80,15 @@ class RuntimeNode:
         self.device_status = ""
         self.last_state: DeviceState | None = None
         self.last_state_wall = 0.0
-        self._spool_queryable = None
         self._spool_lock = threading.Lock()
         self._stopping = threading.Event()
         self._idle_states = 0
+        self.calibration: MvcCalibration | None = None
+        self.mvc: list[float] = []
+        self.backends: set[str] = set()
+        self.backend_lost_at: float | None = None  # monotonic time the last backend left during a session
+        self.calibration_wall = 0.0
+        self.calibration_timeout = 0.0
 
         self._command_pub = session.declare_publisher(keys.device_command(device_id))
         self._subscribers = [
@@ -83,7 +98,11 @@ class RuntimeNode:
         ]
         self._alive_sub = session.liveliness().declare_subscriber(
             keys.device_alive(device_id), self._on_device_alive, history=True)
+        self._backend_sub = session.liveliness().declare_subscriber(
+            keys.ALL_BACKENDS_ALIVE, self._on_backend_alive, history=True)
         self._control = session.declare_queryable(keys.runtime_control(device_id), self._on_control_query)
+        # every session spooled here, the current one and earlier ones (a restarted runtime still answers)
+        self._spool_queryable = session.declare_queryable(keys.ALL_SESSION_SPOOLS, self._on_spool_query)
         self._token = session.liveliness().declare_token(keys.runtime_alive(device_id))
         self._thread = threading.Thread(target=self._run, name=f"runtime-{device_id}", daemon=True)
 
@@ -91,7 +110,9 @@ class RuntimeNode:
 
     def _enqueue(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
-        if self.state not in ("running", "paused"):
+        if self.state == "calibrating" and key.endswith("/emg"):
+            pass
+        elif self.state not in ("running", "paused"):
             # no session: only the device's status matters, so one state in IDLE_STATE_DECIMATION is enough,
             # and sEMG and the reference arm are not needed (an idle runtime then costs next to nothing)
             if not key.endswith("/state"):
@@ -104,6 +125,9 @@ class RuntimeNode:
     def _on_device_alive(self, sample: zenoh.Sample) -> None:
         self.inbox.put(("alive", sample.kind == zenoh.SampleKind.PUT, None))
 
+    def _on_backend_alive(self, sample: zenoh.Sample) -> None:
+        self.inbox.put(("backend", sample.kind == zenoh.SampleKind.PUT, str(sample.key_expr)))
+
     def _on_control_query(self, query: zenoh.Query) -> None:
         payload = query.payload.to_bytes() if query.payload is not None else b""
         self.inbox.put(("control", query, payload))
@@ -111,14 +135,20 @@ class RuntimeNode:
     def _on_spool_query(self, query: zenoh.Query) -> None:
         payload = query.payload.to_bytes() if query.payload is not None else b""
         request = self.drops.decode(str(query.key_expr), payload, SpoolRequest)
+        if request is None:
+            reply = SpoolReply(session_id="", batches=[], last_seq=-1, error="malformed spool request")
+            return query.reply(query.key_expr, encode(reply))
         with self._spool_lock:
-            spool = self.spool
-            if request is None or spool is None or request.session_id != spool.session_id:
-                reply = SpoolReply(session_id=spool.session_id if spool else "", batches=[], last_seq=-1,
-                                   error="malformed spool request" if request is None else "no such session here")
+            if self.spool is not None and request.session_id == self.spool.session_id:
+                reply = _spool_reply(self.spool, request)
+            elif Spool.exists(self.spool_dir, request.session_id):
+                spool = Spool(self.spool_dir, request.session_id)
+                try:
+                    reply = _spool_reply(spool, request)
+                finally:
+                    spool.close()
             else:
-                batches = spool.read_from(request.from_seq, request.max_batches)
-                reply = SpoolReply(session_id=spool.session_id, batches=batches, last_seq=spool.last_seq)
+                return  # another device's runtime holds it: stay silent, it answers
         query.reply(query.key_expr, encode(reply))
 
     # --- loop --------------------------------------------------------------------------------------
@@ -147,12 +177,16 @@ class RuntimeNode:
                     self._on_sample(a, b)
                 elif kind == "alive":
                     self._on_alive_change(a)
+                elif kind == "backend":
+                    self._on_backend_change(a, b)
                 elif kind == "control":
                     self._answer_control(a, b)
             except Exception:  # a bug must not kill the loop: fault the session and carry on
                 log.exception("runtime loop error")
                 if self.state in ("running", "paused"):
                     self._fault("internal error in the runtime loop; see the runtime log")
+                elif self.state == "calibrating":
+                    self._end_calibration("the calibration failed: internal error in the runtime; see its log")
             self._check_timeouts()
 
     def _on_sample(self, key: str, payload: bytes) -> None:
@@ -174,6 +208,9 @@ class RuntimeNode:
                     self._publish_batch(result.batch)
                 if result.fault:
                     self._fault(result.fault, kind="watchdog" if "watchdog" in result.fault else "safety_stop")
+        elif self.calibration is not None:
+            if isinstance(message, EmgBlock):
+                self._calibrate_with(message)
         elif self.loop is not None:
             if isinstance(message, EmgBlock):
                 self.loop.on_emg(message)
@@ -186,9 +223,38 @@ class RuntimeNode:
         if not alive and self.state in ("running", "paused"):
             self._fault(f"device {self.device_id} disappeared from the bus", kind="device_lost")
 
+    def _on_backend_change(self, alive: bool, key: str) -> None:
+        had = bool(self.backends)
+        (self.backends.add if alive else self.backends.discard)(key)
+        if self.loop is None or self.state not in ("running", "paused") or had == bool(self.backends):
+            return
+        if self.backends:
+            self.backend_lost_at = None
+            self._publish_event(self.loop.event("backend_found", "the backend is back on the bus; the gap in its "
+                                                "record is filled from this runtime's spool"))
+            return
+        self.backend_lost_at = time.monotonic()
+        if self.loop.supervision == "local":
+            then = "the session goes on under the local therapist's supervision"
+        else:
+            then = f"the remote-supervised session pauses in {BACKEND_GRACE_S:.0f} s unless it comes back"
+        log.warning("backend lost during session %s", self.loop.session_id)
+        self._publish_event(self.loop.event("backend_lost", f"no backend on the bus: {then}",
+                                            {"supervision": self.loop.supervision}))
+
     def _check_timeouts(self) -> None:
         if self.state == "running" and time.monotonic() - self.last_state_wall > STATE_TIMEOUT_S:
             self._fault(f"no state from device {self.device_id} for {STATE_TIMEOUT_S:.0f} s", kind="device_lost")
+        if (self.state == "running" and self.loop.supervision == "remote" and self.backend_lost_at is not None
+                and time.monotonic() - self.backend_lost_at >= BACKEND_GRACE_S):
+            self.backend_lost_at = None
+            self.loop.paused, self.state = True, "paused"
+            self._publish_event(self.loop.event(
+                "paused", f"session paused: no backend for {BACKEND_GRACE_S:.0f} s and the session is supervised "
+                          f"remotely; a therapist resumes it once the dashboard is back", {"by": "backend_loss"}))
+        if self.state == "calibrating" and time.monotonic() - self.calibration_wall > self.calibration_timeout:
+            self._end_calibration(f"the calibration got no sEMG from device {self.device_id} for its trial; "
+                                  f"is the device streaming?")
 
     # --- control requests --------------------------------------------------------------------------
 
@@ -211,8 +277,14 @@ class RuntimeNode:
             return
         if op == "start":
             return self._start(request)
+        if op == "calibrate":
+            return self._calibrate(request)
         if op == "estop":
             return self._estop(request.reason or "E-stop")
+        if self.state == "calibrating":
+            if op == "stop":
+                return self._end_calibration(request.reason or "calibration stopped on request", kind="stopped")
+            raise RuntimeError_("busy", f"device {self.device_id} is calibrating ({self.calibration.calibration_id})")
         if op == "reset":
             if self.state in ("running", "paused"):
                 raise RuntimeError_("busy", "a session is running; stop it before resetting")
@@ -233,6 +305,7 @@ class RuntimeNode:
             self._publish_event(self.loop.event("paused", "session paused"))
         elif op == "resume":
             self.loop.paused, self.state = False, "running"
+            self.backend_lost_at = None
             self._publish_event(self.loop.event("resumed", "session resumed"))
         elif op == "set_mode":
             if request.mode is None:
@@ -248,6 +321,44 @@ class RuntimeNode:
         return RuntimeError_("device_stopped", f"device {self.device_id} is in {status.replace('_', ' ')}"
                                                f"; reset it before starting a session")
 
+    def _calibrate(self, request: RuntimeRequest) -> None:
+        if self.state in ("running", "paused"):
+            raise RuntimeError_("busy", f"device {self.device_id} is busy with session {self.loop.session_id}")
+        try:
+            keys.check_id(request.session_id)
+            calibration = MvcCalibration(request.session_id, self._device_info(), request.duration_s)
+        except ValueError as exc:
+            raise RuntimeError_("bad_request", str(exc)) from None
+        self.calibration, self.state, self.fault = calibration, "calibrating", ""
+        self.calibration_wall = time.monotonic()
+        self.calibration_timeout = request.duration_s + STATE_TIMEOUT_S + 1.0
+        self._publish_event(calibration.event(
+            "calibrating", f"MVC trial of {request.duration_s:g} s on {', '.join(calibration.info.emg_channels)}: "
+                           f"contract as hard as you can", {"duration_s": request.duration_s}))
+
+    def _calibrate_with(self, block: EmgBlock) -> None:
+        calibration = self.calibration
+        batch = calibration.on_emg(block)
+        if batch is not None:
+            self.z.put(keys.session_telemetry(batch.session_id), encode(batch))
+        if not calibration.done:
+            return
+        try:
+            self.mvc = calibration.result()
+        except ValueError as exc:
+            return self._end_calibration(f"the calibration failed: {exc}; ask the patient to contract and retry")
+        mvc = dict(zip(calibration.info.emg_channels, self.mvc))
+        self._publish_event(calibration.event(
+            "calibrated", "MVC: " + ", ".join(f"{name} {value:.3g} mV" for name, value in mvc.items()),
+            {"mvc": self.mvc, "channels": list(calibration.info.emg_channels)}))
+        self.calibration, self.state = None, "idle"
+
+    def _end_calibration(self, reason: str, kind: str = "faulted") -> None:
+        """End the trial without a result: back to idle (nothing was commanded, the device stays inactive)."""
+        self._publish_event(self.calibration.event(kind, reason))
+        self.calibration, self.state = None, "idle"
+        self.fault = reason if kind == "faulted" else ""
+
     def _start(self, request: RuntimeRequest) -> None:
         if self.state in ("running", "paused"):
             raise RuntimeError_("busy", f"device {self.device_id} is busy with session {self.loop.session_id}")
@@ -257,7 +368,8 @@ class RuntimeNode:
             raise RuntimeError_("bad_request", str(exc)) from None
         info = self._device_info()
         try:
-            loop = SessionLoop(request.session_id, request.controller, request.params, info, request.patient)
+            loop = SessionLoop(request.session_id, request.controller, request.params, info, request.patient,
+                               supervision=request.supervision)
         except (KeyError, ValueError) as exc:
             raise RuntimeError_("invalid_params", str(exc).strip("'\"")) from None
         if self.device_status in ("protective_stop", "estop"):
@@ -270,13 +382,12 @@ class RuntimeNode:
             if self.spool is not None:
                 self.spool.close()
             self.spool = Spool(self.spool_dir, request.session_id)
-        if self._spool_queryable is not None:
-            self._spool_queryable.undeclare()
-        self._spool_queryable = self.z.declare_queryable(keys.session_spool(request.session_id), self._on_spool_query)
         self.loop, self.state, self.fault = loop, "running", ""
         self.last_state_wall = time.monotonic()
+        self.backend_lost_at = None  # the policy acts on a loss during the session, not on a tool's session
         self._publish_event(loop.event("started", f"session started: {request.controller} on {self.device_id}",
-                                       {"params": request.params, "device": info.kind}))
+                                       {"params": request.params, "device": info.kind,
+                                        "supervision": request.supervision}))
 
     def _estop(self, reason: str) -> None:
         self._command_pub.put(encode(Command(device_id=self.device_id, seq=-1, state_seq=-1, protective_stop=True)))
@@ -337,6 +448,9 @@ class RuntimeNode:
 
     def _publish_event(self, event: SessionEvent) -> None:
         log.info("event %s: %s", event.kind, event.message)
+        with self._spool_lock:
+            if self.spool is not None and self.loop is not None and event.session_id == self.spool.session_id:
+                self.spool.append_event(event)
         self.z.put(keys.session_events(event.session_id), encode(event))
 
     def status(self) -> RuntimeStatus:
@@ -347,5 +461,13 @@ class RuntimeNode:
             forced_mode=loop.forced_mode if loop else "auto", mode=loop.mode if loop else "",
             device_status=self.device_status, device_online=self.device_online,
             telemetry_seq=loop.telemetry_seq if loop else -1, states_missed=loop.states_missed if loop else 0,
-            fault=self.fault,
+            fault=self.fault, supervision=loop.supervision if loop else "remote", backend_online=bool(self.backends),
+            rate_limited=loop.supervisor.rate_limited if loop else 0,
+            saturated=loop.supervisor.saturations if loop else 0, mvc=self.mvc,
         )
+
+
+def _spool_reply(spool: Spool, request: SpoolRequest) -> SpoolReply:
+    events = spool.events_from(request.from_event_seq) if request.from_event_seq >= 0 else []
+    return SpoolReply(session_id=spool.session_id, batches=spool.read_from(request.from_seq, request.max_batches),
+                      last_seq=spool.last_seq, events=events, last_event_seq=spool.last_event_seq)

@@ -47,8 +47,9 @@ class SessionLoop:
     """
 
     def __init__(self, session_id: str, controller: str, params: dict[str, Any], info: DeviceInfo,
-                 patient: dict[str, Any]):
+                 patient: dict[str, Any], supervision: str = "remote"):
         self.session_id = session_id
+        self.supervision = supervision
         self.info = info
         self.binding: Binding = binding_for(controller, info)
         self.user_params = dict(params)
@@ -65,6 +66,7 @@ class SessionLoop:
         self._candidate, self._candidate_ticks = "", 0
         self.forced_mode = "auto"
         self.paused = False
+        self._started = False  # the supervisor's slew limits start from the first state followed
         self._command_seq = 0
         self._batch_seq = 0
         self._event_seq = 0
@@ -104,8 +106,12 @@ class SessionLoop:
             return result
         if self.reference is None:
             return result  # nothing to follow yet; the device stays compliant until the first reference
+        if not self._started:
+            self.supervisor.start_from(state)
+            self._started = True
         if self.paused:
-            result.command = self._command_from(state.seq, self.binding.hold_command(self.params, state), stop=False)
+            hold = self.supervisor.held(self.binding.hold_command(self.params, state))
+            result.command = self._command_from(state.seq, hold, stop=False)
             return result
         outputs, self.state = self.binding.step(self.params, self.state, state, self.reference, self.activation, self.dt)
         setpoints, problem = self.supervisor.check(outputs.setpoints, outputs.row, state)

@@ -79,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = summarise(record.series, record.modes, record.duration_s)
     summary["realtime_factor"] = record.duration_s / record.wall_s if record.wall_s > 0 else None
     summary["fault"] = record.fault or None
+    summary["supervision"] = record.supervision
     summary["settings"] = record.settings
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)

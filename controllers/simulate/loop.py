@@ -68,7 +68,8 @@ class Run:
     per control period from the first commanded one; ``modes`` (n,) mode names; ``truth``: the simulator's
     ground truth at the same periods (``TRUTH``); ``fault``: the session's or the device's fault text ("" when
     none) and ``fault_t`` its device time; ``events``: the session's SessionEvents; ``info``: the device's
-    DeviceInfo; ``wall_s``: how long the run took (s)."""
+    DeviceInfo; ``wall_s``: how long the run took (s); ``supervision``: how often the runtime's safety
+    supervisor saturated or slew-limited a set-point (``saturated``, ``rate_limited`` control ticks)."""
 
     controller: str
     device: str
@@ -82,6 +83,7 @@ class Run:
     events: list = field(default_factory=list)
     settings: dict = field(default_factory=dict)
     wall_s: float = math.nan
+    supervision: dict = field(default_factory=dict)
 
     @property
     def duration_s(self) -> float:
@@ -179,7 +181,9 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
                 "seconds": seconds, "params": dict(params or {})}
     return Run(controller=controller, device=device, t=t, series={k: np.asarray(v) for k, v in rows.items()},
                modes=modes, truth={name: gt[:, j] for j, name in enumerate(truth_names)}, fault=fault,
-               fault_t=fault_t, info=node.info, events=events, settings=settings, wall_s=wall)
+               fault_t=fault_t, info=node.info, events=events, settings=settings, wall_s=wall,
+               supervision={"saturated": loop.supervisor.saturations if loop else 0,
+                            "rate_limited": loop.supervisor.rate_limited if loop else 0})
 
 
 def _collect(batch, rows_t, rows) -> None:

@@ -119,6 +119,12 @@ COLUMNS_BY_CONTROLLER: dict[str, tuple[Column, ...]] = {
 }
 
 
+def calibration_columns(channels: list[str]) -> tuple[Column, ...]:
+    """Columns of an MVC calibration trial's live telemetry: the raw envelope of each sEMG channel."""
+    return tuple(Column(f"mvc_envelope_{name}", "mV", f"sEMG envelope of {name.replace('_', ' ')} during the "
+                                                      f"MVC trial (before normalisation)") for name in channels)
+
+
 def column_names(controller: str) -> list[str]:
     """Series names of ``controller`` in recording order (without the time column)."""
     return [column.name for column in COLUMNS_BY_CONTROLLER[controller]]

@@ -69,13 +69,20 @@ def session_spool(session: str) -> str:
     return f"{PREFIX}/session/{check_id(session)}/spool"
 
 
+def backend_alive(instance: str) -> str:
+    """Liveliness token of a backend instance: runtimes follow it for the backend-loss policy."""
+    return f"{PREFIX}/backend/{check_id(instance)}/alive"
+
+
 # Wildcards for subscribers that follow every device or session.
 ALL_DEVICES_ALIVE = f"{PREFIX}/device/*/alive"
 ALL_RUNTIMES_ALIVE = f"{PREFIX}/runtime/*/alive"
+ALL_BACKENDS_ALIVE = f"{PREFIX}/backend/*/alive"
 ALL_SESSION_TELEMETRY = f"{PREFIX}/session/*/telemetry"
 ALL_SESSION_EVENTS = f"{PREFIX}/session/*/events"
+ALL_SESSION_SPOOLS = f"{PREFIX}/session/*/spool"
 
-_KEY = re.compile(r"^rehab/v(?P<version>\d+)/(?P<scope>device|runtime|session)/(?P<id>[^/]+)/(?P<topic>[a-z_]+)$")
+_KEY = re.compile(r"^rehab/v(?P<version>\d+)/(?P<scope>device|runtime|session|backend)/(?P<id>[^/]+)/(?P<topic>[a-z_]+)$")
 
 
 def parse(key: str) -> tuple[str, str, str]:

@@ -28,7 +28,10 @@ DeviceStatus = Literal["inactive", "active", "protective_stop", "estop"]
 protective_stop: latched by the watchdog, a fault or a runtime request (no assistive torque, minimum
 stiffness) until an explicit ``reset``; estop: latched by the E-stop input until ``reset``."""
 
-SessionState = Literal["idle", "running", "paused", "stopped", "faulted"]
+SessionState = Literal["idle", "calibrating", "running", "paused", "stopped", "faulted"]
+Supervision = Literal["local", "remote"]
+"""local: a therapist is at the device (its E-stop button in reach); remote: the session is steered from the
+dashboard only. Decides what the runtime does when the backend leaves the bus (see docs/safety.md)."""
 AssistanceMode = Literal["patient_in_charge", "cooperation", "robot_in_charge"]
 ForcedMode = Literal["auto", "patient_in_charge", "cooperation", "robot_in_charge"]
 
@@ -202,11 +205,13 @@ class InfoRequest(Message, frozen=True, kw_only=True, tag="info_request"):
 
 # --- backend ↔ runtime --------------------------------------------------------------------------------
 
-RuntimeOp = Literal["start", "pause", "resume", "stop", "set_mode", "set_params", "estop", "reset", "status"]
+RuntimeOp = Literal["start", "calibrate", "pause", "resume", "stop", "set_mode", "set_params", "estop", "reset",
+                    "status"]
 
 
 class RuntimeRequest(Message, frozen=True, kw_only=True, tag="runtime_request"):
-    """Control query to a runtime. ``start`` carries the session, controller, parameters and patient."""
+    """Control query to a runtime. ``start`` carries the session, controller, parameters, patient and
+    supervision; ``calibrate`` runs an MVC trial of ``duration_s`` under ``session_id`` (a calibration id)."""
 
     op: RuntimeOp
     session_id: str = ""
@@ -215,6 +220,8 @@ class RuntimeRequest(Message, frozen=True, kw_only=True, tag="runtime_request"):
     patient: dict[str, Any] = {}  # anthropometrics and limits: mass_kg, forearm_length_m, rom_min/max (rad)
     mode: ForcedMode | None = None
     reason: str = ""
+    supervision: Supervision = "remote"
+    duration_s: Annotated[float, msgspec.Meta(gt=0.0, le=60.0)] = 5.0  # calibrate: the MVC trial's length
 
 
 class RuntimeStatus(msgspec.Struct, frozen=True, kw_only=True):
@@ -230,6 +237,11 @@ class RuntimeStatus(msgspec.Struct, frozen=True, kw_only=True):
     telemetry_seq: int = -1  # last telemetry batch seq published
     states_missed: Count = 0  # device states of this session that never reached the runtime (seq gaps)
     fault: str = ""
+    supervision: Supervision = "remote"
+    backend_online: bool = False  # a backend holds its liveliness token on the bus
+    rate_limited: Count = 0  # control ticks whose stiffness or torque the supervisor slew-limited
+    saturated: Count = 0  # control ticks whose set-points the supervisor saturated at the device's limits
+    mvc: list[float] = []  # the last MVC calibration (per sEMG channel, mV), empty when none ran
 
 
 class RuntimeReply(Message, frozen=True, kw_only=True, tag="runtime_reply"):
@@ -266,6 +278,7 @@ class TelemetryBatch(Message, frozen=True, kw_only=True, tag="telemetry_batch"):
 EventKind = Literal[
     "started", "paused", "resumed", "stopped", "faulted", "mode_changed", "forced_mode", "params_changed",
     "safety_stop", "watchdog", "estop", "device_lost", "device_found", "states_missed", "info",
+    "calibrating", "calibrated", "backend_lost", "backend_found",
 ]
 
 
@@ -280,9 +293,13 @@ class SessionEvent(Message, frozen=True, kw_only=True, tag="session_event"):
 
 
 class SpoolRequest(Message, frozen=True, kw_only=True, tag="spool_request"):
+    """Telemetry batches from ``from_seq`` on (at most ``max_batches``), and the session's events from
+    ``from_event_seq`` on (-1: no events)."""
+
     session_id: Id
     from_seq: Seq = 0
     max_batches: Annotated[int, msgspec.Meta(ge=1, le=10000)] = 500
+    from_event_seq: SeqOrNone = -1
 
 
 class SpoolReply(Message, frozen=True, kw_only=True, tag="spool_reply"):
@@ -290,3 +307,5 @@ class SpoolReply(Message, frozen=True, kw_only=True, tag="spool_reply"):
     batches: list[TelemetryBatch]
     last_seq: int  # newest seq in the spool, -1 when empty
     error: str = ""
+    events: list[SessionEvent] = []
+    last_event_seq: int = -1  # newest event seq in the spool, -1 when none

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.stack import DEMO_PASSWORD, Stack, start_stack
+from benchmarks.stack import DEMO_PASSWORD, Stack, start_stack
 
 pytestmark = pytest.mark.e2e
 

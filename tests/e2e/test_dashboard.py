@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from tests.stack import DEMO_PASSWORD, Stack
+from benchmarks.stack import DEMO_PASSWORD, Stack
 
 pytestmark = pytest.mark.e2e
 

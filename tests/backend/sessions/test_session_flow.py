@@ -17,7 +17,7 @@ import pytest
 from websockets.sync.client import connect
 
 from tests.backend.conftest import BACKENDS
-from tests.stack import Stack, start_stack
+from benchmarks.stack import Stack, start_stack
 
 pytestmark = pytest.mark.bus
 

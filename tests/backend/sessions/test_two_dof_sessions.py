@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from devices.protocol.columns import column_names
-from tests.stack import Stack, start_stack
+from benchmarks.stack import Stack, start_stack
 
 pytestmark = pytest.mark.bus
 

@@ -1,4 +1,5 @@
-"""The whole platform as `make run` starts it (``python -m backend.launcher``), on free ports, for tests.
+"""The whole platform as `make run` starts it (``python -m backend.launcher``), on free ports, for tests and
+the fault-injection benchmark.
 
 ``start_stack`` runs the launcher with its own data folder, database URL, HTTP, Zenoh and viewer ports,
 waits until the backend answers and the devices and their runtimes are online, and returns a ``Stack``
@@ -37,6 +38,7 @@ class Stack:
     process: subprocess.Popen
     log_path: Path
     devices: tuple[str, ...]
+    zenoh_endpoint: str = ""
 
     @contextmanager
     def client(self, username: str = "therapist") -> Iterator[httpx.Client]:
@@ -97,7 +99,8 @@ def start_stack(data_dir: Path, database_url: str = "", devices: tuple[str, ...]
     with open(log_path, "wb") as log:
         process = subprocess.Popen([sys.executable, "-m", "backend.launcher"], cwd=ROOT, env=env, stdout=log,
                                    stderr=subprocess.STDOUT)
-    stack = Stack(f"http://127.0.0.1:{http_port}", data_dir, process, log_path, devices)
+    stack = Stack(f"http://127.0.0.1:{http_port}", data_dir, process, log_path, devices,
+                  zenoh_endpoint=f"tcp/127.0.0.1:{zenoh_port}")
     deadline = time.monotonic() + timeout
     while "Rehab platform is up" not in stack.log():
         if process.poll() is not None or time.monotonic() > deadline:
