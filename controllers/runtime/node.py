@@ -44,6 +44,7 @@ from devices.protocol import (
     SpoolReply,
     SpoolRequest,
     TelemetryBatch,
+    decode,
     encode,
     keys,
 )
@@ -130,6 +131,13 @@ class RuntimeNode:
 
     def _on_control_query(self, query: zenoh.Query) -> None:
         payload = query.payload.to_bytes() if query.payload is not None else b""
+        if b"estop" in payload:  # the E-stop skips the queue: the device's stop goes out from here, at once
+            try:
+                request = decode(str(query.key_expr), payload)
+            except ValueError:
+                request = None
+            if isinstance(request, RuntimeRequest) and request.op == "estop":
+                self._command_pub.put(self._stop_command())
         self.inbox.put(("control", query, payload))
 
     def _on_spool_query(self, query: zenoh.Query) -> None:
@@ -389,15 +397,19 @@ class RuntimeNode:
                                        {"params": request.params, "device": info.kind,
                                         "supervision": request.supervision}))
 
+    def _stop_command(self) -> bytes:
+        """An out-of-band protective-stop command: obeyed by the device whatever its seq."""
+        return encode(Command(device_id=self.device_id, seq=-1, state_seq=-1, protective_stop=True,
+                              session_id=self.loop.session_id if self.loop else ""))
+
     def _estop(self, reason: str) -> None:
-        self._command_pub.put(encode(Command(device_id=self.device_id, seq=-1, state_seq=-1, protective_stop=True)))
+        self._command_pub.put(self._stop_command())
         self._device_control("estop", reason)
         if self.state in ("running", "paused"):
             self._end_session("faulted", f"E-stop: {reason}", kind="estop")
 
     def _fault(self, reason: str, kind: str = "safety_stop") -> None:
-        self._command_pub.put(encode(Command(device_id=self.device_id, seq=-1, state_seq=-1, protective_stop=True,
-                                             session_id=self.loop.session_id if self.loop else "")))
+        self._command_pub.put(self._stop_command())
         log.warning("session faulted: %s", reason)
         self._end_session("faulted", reason, kind=kind)
 
