@@ -1,8 +1,11 @@
 """The control runtime process: one per device, binds sessions to the device over Zenoh.
 
-Threads: Zenoh's callbacks only enqueue raw payloads; one loop thread decodes them (malformed ones are
-counted and dropped), runs the session and publishes commands, telemetry and events, and answers control
-queries (a query is replied from the loop thread, so requests and control ticks never race).
+Threads: one item of work at a time (``_work``). A device sample is run by the Zenoh callback that
+delivered it when nothing is queued or in flight — a hand-off to another thread costs a wake-up per state,
+a good part of the state → command latency. Everything else (control queries, liveliness changes, and
+samples that arrive while the loop is busy) is queued, and the loop thread runs it in order; it holds
+``_work`` even across its blocking device queries, during which samples queue up behind it (a callback
+never waits for the lock, so Zenoh's threads are never blocked). Malformed payloads are counted and dropped.
 
 States: idle → calibrating (an MVC trial; the device stays inactive and compliant) → idle, and
 idle → running ⇄ paused → idle (stopped), with faulted from running or paused (left by ``reset``).
@@ -83,6 +86,9 @@ class RuntimeNode:
         self.last_state_wall = 0.0
         self._spool_lock = threading.Lock()
         self._stopping = threading.Event()
+        self._work = threading.Lock()  # held by whoever runs an item: the loop thread or a sample's callback
+        self._queued_lock = threading.Lock()
+        self._queued = 0  # items put and not yet run: while > 0 a callback queues behind them
         self._idle_states = 0
         self.calibration: MvcCalibration | None = None
         self.mvc: list[float] = []
@@ -91,7 +97,11 @@ class RuntimeNode:
         self.calibration_wall = 0.0
         self.calibration_timeout = 0.0
 
-        self._command_pub = session.declare_publisher(keys.device_command(device_id))
+        # commands: no batching (express), the highest priority, and dropped rather than queued when the
+        # link is congested (the device holds the last one and its watchdog counts what is missing)
+        self._command_pub = session.declare_publisher(keys.device_command(device_id), express=True,
+                                                      priority=zenoh.Priority.REAL_TIME,
+                                                      congestion_control=zenoh.CongestionControl.DROP)
         self._subscribers = [
             session.declare_subscriber(keys.device_state(device_id), self._enqueue),
             session.declare_subscriber(keys.device_emg(device_id), self._enqueue),
@@ -107,7 +117,12 @@ class RuntimeNode:
         self._token = session.liveliness().declare_token(keys.runtime_alive(device_id))
         self._thread = threading.Thread(target=self._run, name=f"runtime-{device_id}", daemon=True)
 
-    # --- zenoh callbacks: enqueue only ---------------------------------------------------------------
+    # --- zenoh callbacks ----------------------------------------------------------------------------
+
+    def _put(self, item: tuple) -> None:
+        with self._queued_lock:
+            self._queued += 1
+        self.inbox.put(item)
 
     def _enqueue(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -121,13 +136,21 @@ class RuntimeNode:
             self._idle_states = (self._idle_states + 1) % IDLE_STATE_DECIMATION
             if self._idle_states:
                 return
-        self.inbox.put(("sample", key, sample.payload.to_bytes()))
+        payload = sample.payload.to_bytes()
+        if self._work.acquire(blocking=False):
+            try:
+                if self._queued == 0:  # nothing waits before it: run it here, now
+                    self._process("sample", key, payload)
+                    return
+            finally:
+                self._work.release()
+        self._put(("sample", key, payload))
 
     def _on_device_alive(self, sample: zenoh.Sample) -> None:
-        self.inbox.put(("alive", sample.kind == zenoh.SampleKind.PUT, None))
+        self._put(("alive", sample.kind == zenoh.SampleKind.PUT, None))
 
     def _on_backend_alive(self, sample: zenoh.Sample) -> None:
-        self.inbox.put(("backend", sample.kind == zenoh.SampleKind.PUT, str(sample.key_expr)))
+        self._put(("backend", sample.kind == zenoh.SampleKind.PUT, str(sample.key_expr)))
 
     def _on_control_query(self, query: zenoh.Query) -> None:
         payload = query.payload.to_bytes() if query.payload is not None else b""
@@ -138,7 +161,7 @@ class RuntimeNode:
                 request = None
             if isinstance(request, RuntimeRequest) and request.op == "estop":
                 self._command_pub.put(self._stop_command())
-        self.inbox.put(("control", query, payload))
+        self._put(("control", query, payload))
 
     def _on_spool_query(self, query: zenoh.Query) -> None:
         payload = query.payload.to_bytes() if query.payload is not None else b""
@@ -169,33 +192,42 @@ class RuntimeNode:
     def close(self) -> None:
         self._stopping.set()
         self._thread.join(timeout=2.0)
-        if self.state in ("running", "paused"):
-            self._end_session("stopped", "runtime shut down", kind="stopped")
+        with self._work:
+            if self.state in ("running", "paused"):
+                self._end_session("stopped", "runtime shut down", kind="stopped")
         self._token.undeclare()
 
     def _run(self) -> None:
         while not self._stopping.is_set():
             try:
-                kind, a, b = self.inbox.get(timeout=0.05)
+                item = self.inbox.get(timeout=0.05)
             except queue.Empty:
-                self._check_timeouts()
+                with self._work:
+                    self._check_timeouts()
                 continue
-            try:
-                if kind == "sample":
-                    self._on_sample(a, b)
-                elif kind == "alive":
-                    self._on_alive_change(a)
-                elif kind == "backend":
-                    self._on_backend_change(a, b)
-                elif kind == "control":
-                    self._answer_control(a, b)
-            except Exception:  # a bug must not kill the loop: fault the session and carry on
-                log.exception("runtime loop error")
-                if self.state in ("running", "paused"):
-                    self._fault("internal error in the runtime loop; see the runtime log")
-                elif self.state == "calibrating":
-                    self._end_calibration("the calibration failed: internal error in the runtime; see its log")
-            self._check_timeouts()
+            with self._work:
+                self._process(*item)
+                with self._queued_lock:
+                    self._queued -= 1
+                self._check_timeouts()
+
+    def _process(self, kind: str, a, b) -> None:
+        """Run one item (the caller holds ``_work``)."""
+        try:
+            if kind == "sample":
+                self._on_sample(a, b)
+            elif kind == "alive":
+                self._on_alive_change(a)
+            elif kind == "backend":
+                self._on_backend_change(a, b)
+            elif kind == "control":
+                self._answer_control(a, b)
+        except Exception:  # a bug must not kill the loop: fault the session and carry on
+            log.exception("runtime loop error")
+            if self.state in ("running", "paused"):
+                self._fault("internal error in the runtime loop; see the runtime log")
+            elif self.state == "calibrating":
+                self._end_calibration("the calibration failed: internal error in the runtime; see its log")
 
     def _on_sample(self, key: str, payload: bytes) -> None:
         message = self.drops.decode(key, payload, (DeviceState, EmgBlock, ReferenceState))
@@ -283,16 +315,16 @@ class RuntimeNode:
         op = request.op
         if op == "status":
             return
-        if op == "start":
-            return self._start(request)
-        if op == "calibrate":
-            return self._calibrate(request)
         if op == "estop":
             return self._estop(request.reason or "E-stop")
         if self.state == "calibrating":
             if op == "stop":
                 return self._end_calibration(request.reason or "calibration stopped on request", kind="stopped")
             raise RuntimeError_("busy", f"device {self.device_id} is calibrating ({self.calibration.calibration_id})")
+        if op == "start":
+            return self._start(request)
+        if op == "calibrate":
+            return self._calibrate(request)
         if op == "reset":
             if self.state in ("running", "paused"):
                 raise RuntimeError_("busy", "a session is running; stop it before resetting")
@@ -382,16 +414,20 @@ class RuntimeNode:
             raise RuntimeError_("invalid_params", str(exc).strip("'\"")) from None
         if self.device_status in ("protective_stop", "estop"):
             raise self._stopped_error(self.device_status)
+        # the session is live before the device is activated: the states, sEMG and reference that follow the
+        # activation are all taken in, and the first ones are answered at once (the watchdog runs from then)
+        previous = self.loop
+        self.loop, self.state, self.fault = loop, "running", ""
+        self.last_state_wall = time.monotonic()
         reply = self._device_control("activate", f"session {request.session_id}")
         if not reply.ok:  # e.g. a stop latched since the last state this (possibly idle) runtime decoded
+            self.loop, self.state = previous, "idle"
             raise self._stopped_error(reply.status) if reply.status in ("protective_stop", "estop") \
                 else RuntimeError_("device_stopped", reply.error)
         with self._spool_lock:
             if self.spool is not None:
                 self.spool.close()
             self.spool = Spool(self.spool_dir, request.session_id)
-        self.loop, self.state, self.fault = loop, "running", ""
-        self.last_state_wall = time.monotonic()
         self.backend_lost_at = None  # the policy acts on a loss during the session, not on a tool's session
         self._publish_event(loop.event("started", f"session started: {request.controller} on {self.device_id}",
                                        {"params": request.params, "device": info.kind,
@@ -405,6 +441,8 @@ class RuntimeNode:
     def _estop(self, reason: str) -> None:
         self._command_pub.put(self._stop_command())
         self._device_control("estop", reason)
+        if self.state == "calibrating":
+            self._end_calibration(f"E-stop: {reason}")
         if self.state in ("running", "paused"):
             self._end_session("faulted", f"E-stop: {reason}", kind="estop")
 

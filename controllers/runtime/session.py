@@ -104,12 +104,10 @@ class SessionLoop:
         if state.status in ("protective_stop", "estop"):
             result.fault = f"device reported {state.status}: {state.reason or 'no reason given'}"
             return result
-        if self.reference is None:
-            return result  # nothing to follow yet; the device stays compliant until the first reference
         if not self._started:
             self.supervisor.start_from(state)
             self._started = True
-        if self.paused:
+        if self.paused or self.reference is None:  # nothing to follow yet: hold (and feed the watchdog)
             hold = self.supervisor.held(self.binding.hold_command(self.params, state))
             result.command = self._command_from(state.seq, hold, stop=False)
             return result
