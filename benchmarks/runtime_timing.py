@@ -67,9 +67,7 @@ SCENARIOS = (  # (name, simulator kind, control rate Hz, controller)
 )
 EXTRA_PAIRS = 2  # the "with two more sessions" variant
 PATIENT = {"code": "BENCH-1", "mass_kg": 63.0, "height_m": 1.66, "forearm_length_m": 0.43,
-           "affected_side": "left"}  # the demo patient (backend.seed)
-ELBOW_ROM = {"rom_min_rad": 0.17, "rom_max_rad": 2.27}  # its elbow range: given to the 1-DOF PVSED only (a
-# scalar range is the elbow's; on the 2-DOF cable arm it would bound the shoulder, which starts below it)
+           "affected_side": "left", "rom_min_rad": 0.17, "rom_max_rad": 2.27}  # the demo patient (backend.seed)
 REALTIME = "spread"  # REHAB_REALTIME for every process, as the launcher starts several devices
 PING_BYTES, PONG_BYTES, PING_RATE_HZ = 264, 177, 1000.0  # a PVSED state, a command, the 1 kHz loop
 GOAL_ON_TIME = 0.99
@@ -185,7 +183,7 @@ def _wait_ready(session, device_ids: list[str], children: _Children) -> None:
 def _start_session(session, device_id: str, controller: str, kind: str) -> None:
     from devices.protocol import RuntimeRequest
 
-    patient = {**PATIENT, **(ELBOW_ROM if kind == "pvsed" else {})}
+    patient = dict(PATIENT)
     request = RuntimeRequest(op="start", session_id=f"{device_id}-s1", controller=controller, params={},
                              patient=patient)
     reply = _ask(session, device_id, request)
@@ -239,10 +237,9 @@ def _ping_role(connect: str, key: str, seconds: float, out: str) -> int:
     import threading
 
     import numpy as np
-    import zenoh
 
     from devices.node import realtime
-    from devices.protocol.bus import open_session
+    from devices.protocol.bus import open_session, publisher_qos
 
     session = open_session("client", connect=connect)
     n = int(round(seconds * PING_RATE_HZ))
@@ -259,8 +256,7 @@ def _ping_role(connect: str, key: str, seconds: float, out: str) -> int:
         elif k < n and rtt[k] != rtt[k]:  # NaN: the first answer
             rtt[k] = t - sent[k]
 
-    publisher = session.declare_publisher(f"{key}/ping", congestion_control=zenoh.CongestionControl.DROP,
-                                          priority=zenoh.Priority.DATA_HIGH, express=True)  # as a device state
+    publisher = session.declare_publisher(f"{key}/ping", **publisher_qos("state"))  # as a device state
     subscriber = session.declare_subscriber(f"{key}/pong", on_pong)
     pad = bytes(PING_BYTES - 8)
     deadline = time.monotonic() + READY_TIMEOUT_S
@@ -301,10 +297,10 @@ def _pong_role(connect: str, key: str) -> int:
     import threading
 
     from devices.node import realtime
-    from devices.protocol.bus import open_session
+    from devices.protocol.bus import open_session, publisher_qos
 
     session = open_session("client", connect=connect)
-    publisher = session.declare_publisher(f"{key}/pong")  # as the runtime's command publisher: defaults
+    publisher = session.declare_publisher(f"{key}/pong", **publisher_qos("command"))  # as the runtime's commands
 
     def on_ping(sample) -> None:
         publisher.put(sample.payload.to_bytes()[:PONG_BYTES])

@@ -84,6 +84,8 @@ class TherapySession(Base):
     controller: Mapped[str] = mapped_column(String(64))
     params: Mapped[dict[str, Any]] = mapped_column(default=dict)
     status: Mapped[str] = mapped_column(String(16), default="starting")  # one of SESSION_STATUSES
+    # local: a therapist at the device; remote: the dashboard only (the backend-loss policy, docs/safety.md)
+    supervision: Mapped[str] = mapped_column(String(8), default="remote", server_default="remote")
     created_by_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="RESTRICT"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     started_at: Mapped[datetime | None]

@@ -32,6 +32,7 @@ class SessionPublic(BaseModel):
     controller: str
     params: dict[str, Any]
     status: str
+    supervision: str
     created_at: datetime
     started_at: datetime | None
     stopped_at: datetime | None

@@ -39,6 +39,7 @@ def public(session: TherapySession) -> SessionPublic:
     return SessionPublic(
         id=session.id, patient_id=session.patient_id, patient_code=session.patient.code,
         device_id=session.device_id, controller=session.controller, params=session.params, status=session.status,
+        supervision=session.supervision,
         created_at=session.created_at, started_at=session.started_at, stopped_at=session.stopped_at,
         sample_count=session.sample_count, fault_reason=session.fault_reason,
     )
@@ -102,7 +103,8 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
     if busy is not None:
         raise SessionError(409, f"Device {body.device_id} is busy with session {busy.id}; stop it first")
     session = TherapySession(patient_id=patient.id, device_id=body.device_id, controller=body.controller,
-                             params=body.params, status="starting", created_by_id=user.id)
+                             params=body.params, status="starting", supervision=body.supervision,
+                             created_by_id=user.id)
     db.add(session)
     db.commit()
     request = RuntimeRequest(op="start", session_id=str(session.id), controller=body.controller,

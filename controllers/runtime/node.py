@@ -30,6 +30,7 @@ import zenoh
 from controllers.runtime.calibration import MvcCalibration
 from controllers.runtime.session import SessionLoop
 from controllers.runtime.spool import Spool
+from devices.protocol.bus import publisher_qos
 from devices.protocol import (
     Command,
     DeviceControlReply,
@@ -97,11 +98,7 @@ class RuntimeNode:
         self.calibration_wall = 0.0
         self.calibration_timeout = 0.0
 
-        # commands: no batching (express), the highest priority, and dropped rather than queued when the
-        # link is congested (the device holds the last one and its watchdog counts what is missing)
-        self._command_pub = session.declare_publisher(keys.device_command(device_id), express=True,
-                                                      priority=zenoh.Priority.REAL_TIME,
-                                                      congestion_control=zenoh.CongestionControl.DROP)
+        self._command_pub = session.declare_publisher(keys.device_command(device_id), **publisher_qos("command"))
         self._subscribers = [
             session.declare_subscriber(keys.device_state(device_id), self._enqueue),
             session.declare_subscriber(keys.device_emg(device_id), self._enqueue),

@@ -1,7 +1,7 @@
 """Wiring a :class:`DeviceNode` to a Zenoh session: publishers, the command subscriber, the ``info`` and
 ``device_control`` queryables and the liveliness token. Keys come from ``devices.protocol.keys``.
 
-State and reference are published ``express`` (no batching: lowest latency) with priority DATA_HIGH and
+State and reference are published as ``devices.protocol.bus.publisher_qos`` says: ``express`` (no batching) with priority DATA_HIGH and
 congestion control DROP (a slow subscriber never stalls the device clock); EMG blocks the same at DATA.
 Zenoh swallows exceptions raised in callbacks, so every callback catches, counts (``errors``) and logs.
 """
@@ -15,6 +15,7 @@ import zenoh
 
 from devices.node.node import DeviceNode
 from devices.protocol import keys
+from devices.protocol.bus import publisher_qos
 
 log = logging.getLogger("devices.node.transport")
 
@@ -24,14 +25,10 @@ class ZenohTransport:
         self.session = session
         self.node = node
         self.errors: Counter[str] = Counter()
-        drop = zenoh.CongestionControl.DROP
         self._publishers = {
-            node.key_state: session.declare_publisher(node.key_state, congestion_control=drop,
-                                                      priority=zenoh.Priority.DATA_HIGH, express=True),
-            node.key_reference: session.declare_publisher(node.key_reference, congestion_control=drop,
-                                                          priority=zenoh.Priority.DATA_HIGH, express=True),
-            node.key_emg: session.declare_publisher(node.key_emg, congestion_control=drop,
-                                                    priority=zenoh.Priority.DATA, express=True),
+            node.key_state: session.declare_publisher(node.key_state, **publisher_qos("state")),
+            node.key_reference: session.declare_publisher(node.key_reference, **publisher_qos("state")),
+            node.key_emg: session.declare_publisher(node.key_emg, **publisher_qos("emg")),
         }
         node.set_publisher(self.publish)
         self._subscriber = session.declare_subscriber(node.key_command, self._on_command)

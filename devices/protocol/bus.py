@@ -34,6 +34,21 @@ def zenoh_config(
     return zenoh.Config.from_json5(json.dumps(config))
 
 
+def publisher_qos(stream: str) -> dict:
+    """Publisher options of a control-loop stream (``declare_publisher(key, **publisher_qos(stream))``), defined
+    once so the device, the runtime and the benchmarks that mimic them agree. ``state`` (and the healthy arm's
+    ``reference``) and ``command``: no batching (express), dropped rather than queued under congestion (the
+    newest is what matters; the device holds the last command and its watchdog counts what is missing), the
+    command at the highest priority; ``emg``: express at ordinary data priority."""
+    drop = zenoh.CongestionControl.DROP
+    options = {
+        "state": dict(congestion_control=drop, priority=zenoh.Priority.DATA_HIGH, express=True),
+        "command": dict(congestion_control=drop, priority=zenoh.Priority.REAL_TIME, express=True),
+        "emg": dict(congestion_control=drop, priority=zenoh.Priority.DATA, express=True),
+    }
+    return options[stream]
+
+
 def split_endpoints(value: str | Sequence[str]) -> list[str]:
     """``"tcp/a:1,tcp/b:2"`` → ``["tcp/a:1", "tcp/b:2"]``; empty entries dropped."""
     if isinstance(value, str):

@@ -119,6 +119,8 @@ export interface Session {
   controller: string;
   params: Record<string, unknown>;
   status: SessionStatus | string;
+  /** "local": a therapist at the device; "remote": the dashboard only (pauses if the server is gone). */
+  supervision?: "remote" | "local";
   started_at: string | null;
   stopped_at: string | null;
   sample_count: number;
@@ -132,6 +134,8 @@ export interface SessionCreate {
   device_id: string;
   controller: string;
   params: Record<string, unknown>;
+  /** "remote" (default): the session pauses when the server is gone 5 s; "local": a therapist is at the device. */
+  supervision?: "remote" | "local";
 }
 
 export interface Telemetry {

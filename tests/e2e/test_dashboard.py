@@ -46,9 +46,12 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     page.get_by_test_id("new-session-patient").select_option(index=1)
     device = page.get_by_test_id("new-session-device")
     _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
+    assert page.get_by_test_id("supervision-remote").is_checked()  # the safe default
+    page.get_by_test_id("supervision-local").check()
     page.get_by_test_id("start-session").click()
     page.wait_for_url(re.compile(r"/sessions/\d+$"), timeout=10_000)
     session_url = page.url
+    assert page.get_by_test_id("session-supervision").inner_text() == "therapist at the device"
 
     # the plots change: live samples keep arriving and the charts are drawn
     page.get_by_test_id("chart-angles").locator("canvas").first.wait_for(timeout=10_000)

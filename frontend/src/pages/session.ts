@@ -70,8 +70,15 @@ function sessionHeading(s: Session, ctl: ControllerInfo | null, statusEl: HTMLEl
       h("strong", null, s.device_id),
       " · controller ",
       h("strong", null, ctl?.title ? `${ctl.title} (${s.controller})` : s.controller),
+      " · ",
+      h("span", { testid: "session-supervision" }, supervisionText(s.supervision)),
     ),
   );
+}
+
+/** Who watched the patient, as the clinician reads it. */
+function supervisionText(supervision: string | undefined): string {
+  return supervision === "local" ? "therapist at the device" : "supervised from the dashboard";
 }
 
 function eventTime(t: number | null, origin: number): string {
@@ -550,6 +557,7 @@ async function renderReview(
               ["Patient", h("a", { href: `/patients/${session.patient_id}` }, session.patient_code || `#${session.patient_id}`)],
               ["Device", session.device_id],
               ["Controller", ctl?.title ? `${ctl.title} (${session.controller})` : session.controller],
+              ["Supervision", supervisionText(session.supervision)],
               ["Started", formatDateTime(session.started_at ?? session.created_at)],
               ["Stopped", formatDateTime(session.stopped_at)],
               ["Duration", formatDuration(sessionDurationSeconds(session.started_at ?? session.created_at, session.stopped_at))],

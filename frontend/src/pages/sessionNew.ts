@@ -70,6 +70,20 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   const controllerDesc = h("div", { class: "muted" });
   const controllerMsg = messageBox();
 
+  // Who watches the patient decides what the device does if the dashboard's server goes away (docs/safety.md).
+  const supervisionRadio = (value: "remote" | "local", label: string, checked: boolean) =>
+    h("label", { class: "radio" },
+      h("input", { type: "radio", name: "ns-supervision", value, checked, testid: `supervision-${value}` }), " ", label);
+  const supervisionBox = h(
+    "fieldset",
+    { class: "ns-step supervision", testid: "supervision" },
+    h("legend", null, "Supervision"),
+    supervisionRadio("remote", "From this dashboard only: pause the session if the server is unreachable for 5 s", true),
+    supervisionRadio("local", "A therapist stays at the device (E-stop in reach): keep the session running", false),
+  );
+  const selectedSupervision = (): "remote" | "local" =>
+    (supervisionBox.querySelector("input:checked") as HTMLInputElement | null)?.value === "local" ? "local" : "remote";
+
   const paramsBox = h("fieldset", { class: "params", testid: "params-form" }, h("legend", null, "Parameters"));
   const startBtn = h("button", { type: "submit", class: "btn btn-primary btn-large", testid: "start-session" }, "Start session");
   const startMsg = messageBox("start-session-error");
@@ -95,6 +109,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       deviceMsg.el,
     ),
     h("section", { class: "ns-step", "aria-label": "Controller" }, controllerField.wrap, controllerDesc, controllerMsg.el),
+    supervisionBox,
     paramsBox,
     startMsg.el,
     h("div", { class: "actions" }, startBtn),
@@ -478,7 +493,9 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     startBtn.textContent = "Starting…";
     startMsg.info("Starting the session on the device…");
     try {
-      const s = await api.createSession({ patient_id: pid, device_id: dev!.device_id, controller: ctl!.name, params });
+      const s = await api.createSession({
+        patient_id: pid, device_id: dev!.device_id, controller: ctl!.name, params, supervision: selectedSupervision(),
+      });
       ctx.app.navigate(`/sessions/${s.id}`);
     } catch (e) {
       if (ctx.signal.aborted) return;
