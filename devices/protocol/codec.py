@@ -101,6 +101,8 @@ def decode(key: str, payload: Any) -> Message:
         raise DecodeError(key, reason, text) from None
     except msgspec.DecodeError as exc:
         raise DecodeError(key, "malformed", str(exc)) from None
+    except RecursionError:  # arrays or maps nested deeper than the interpreter's limit (in an Any field, or unknown)
+        raise DecodeError(key, "malformed", "nested too deeply") from None
 
 
 class DropCounter:
