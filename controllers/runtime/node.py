@@ -207,6 +207,7 @@ class RuntimeNode:
                 with self._queued_lock:
                     self._queued -= 1
                 self._check_timeouts()
+            del item  # a query is finalised (its asker's get ends) once the last reference to it is gone
 
     def _process(self, kind: str, a, b) -> None:
         """Run one item (the caller holds ``_work``)."""
@@ -306,6 +307,10 @@ class RuntimeNode:
                 reply = RuntimeReply(ok=True, op=request.op, status=self.status())
             except RuntimeError_ as exc:
                 reply = RuntimeReply(ok=False, op=request.op, status=self.status(), code=exc.code, error=str(exc))
+            except Exception:  # a bug in handling a request: refused and logged; the session goes on
+                log.exception("control request %s failed", request.op)
+                reply = RuntimeReply(ok=False, op=request.op, status=self.status(), code="internal_error",
+                                     error=f"the runtime failed on {request.op}; see its log")
         query.reply(query.key_expr, encode(reply))
 
     def _handle(self, request: RuntimeRequest) -> None:
@@ -329,6 +334,7 @@ class RuntimeNode:
             if not reply.ok:
                 raise RuntimeError_("device_refused", reply.error)
             self.state, self.fault = "idle", ""
+            self.device_status = reply.status  # before the next (decimated) idle state says so
             return
         if self.loop is None or self.state not in ("running", "paused"):
             raise RuntimeError_("not_running", f"no session is running on {self.device_id}")
@@ -416,7 +422,7 @@ class RuntimeNode:
         previous = self.loop
         self.loop, self.state, self.fault = loop, "running", ""
         self.last_state_wall = time.monotonic()
-        reply = self._device_control("activate", f"session {request.session_id}")
+        reply = self._device_control("activate", f"session {request.session_id}", request.session_id)
         if not reply.ok:  # e.g. a stop latched since the last state this (possibly idle) runtime decoded
             self.loop, self.state = previous, "idle"
             raise self._stopped_error(reply.status) if reply.status in ("protective_stop", "estop") \
@@ -477,9 +483,9 @@ class RuntimeNode:
         raise RuntimeError_("device_offline", f"device {self.device_id} did not answer its info query; "
                                               f"is its device node running?")
 
-    def _device_control(self, op: str, reason: str) -> DeviceControlReply:
+    def _device_control(self, op: str, reason: str, session_id: str = "") -> DeviceControlReply:
         key = keys.device_control(self.device_id)
-        for reply in self.z.get(key, payload=encode(DeviceControlRequest(op=op, reason=reason)),
+        for reply in self.z.get(key, payload=encode(DeviceControlRequest(op=op, reason=reason, session_id=session_id)),
                                 timeout=DEVICE_QUERY_TIMEOUT_S):
             if reply.ok is not None:
                 answer = self.drops.decode(key, reply.ok.payload.to_bytes(), DeviceControlReply)

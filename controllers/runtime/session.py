@@ -104,6 +104,13 @@ class SessionLoop:
         if state.status in ("protective_stop", "estop"):
             result.fault = f"device reported {state.status}: {state.reason or 'no reason given'}"
             return result
+        # the device (active: it counts this activation's commands only) applied a command never sent from here
+        if state.status == "active" and state.last_command_seq >= self._command_seq:
+            result.fault = (f"device {self.info.device_id} applied command {state.last_command_seq}, which this "
+                            f"session never sent: another publisher is writing to its command key; protective stop")
+            result.command = self._command_from(state.seq, self.binding.hold_command(self.params, state), stop=True)
+            result.events.append(self.event("safety_stop", result.fault))
+            return result
         if not self._started:
             self.supervisor.start_from(state)
             self._started = True

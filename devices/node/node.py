@@ -123,6 +123,7 @@ class DeviceNode:
         self._safe = self._actuation
         self._last_seq = -1
         self._accept_any = True
+        self._session_id = ""  # the session the device was activated for ("": any); commands of others dropped
         self._missed = 0
         self._counting = False  # missed periods are counted once a command was applied or after activation
         self._tick = 0  # physics ticks since start
@@ -179,16 +180,26 @@ class DeviceNode:
             if values and len(values) != self.dof:
                 self.drops.record("wrong_dof", f"{name} has {len(values)} values for {self.dof} DOF")
                 return
+        if self._session_id and command.session_id != self._session_id and not command.protective_stop:
+            self.drops.record("wrong_session", f"command of session {command.session_id!r}; the device is "
+                                               f"active for {self._session_id!r}")
+            return
         self.timing.arrived(command.state_seq, arrived)
         with self._lock:
             self.stats["received"] += 1
             if self._pending is not None and self._pending.protective_stop and not command.protective_stop:
                 self.stats["after_stop_request"] += 1  # a stop request waiting for the tick is never overwritten
                 return
+            if not command.protective_stop and ((not self._accept_any and command.seq <= self._last_seq) or (
+                    self._pending is not None and command.seq <= self._pending.seq)):
+                self.stats["stale"] += 1  # an old command never displaces a newer one waiting for the tick
+                return
             self._pending = command
 
-    def control(self, op: str, reason: str = "") -> DeviceControlReply:
-        """Apply a lifecycle op (activate, deactivate, reset, estop, protective_stop) and answer it."""
+    def control(self, op: str, reason: str = "", session_id: str = "") -> DeviceControlReply:
+        """Apply a lifecycle op (activate, deactivate, reset, estop, protective_stop) and answer it.
+        ``activate`` with a ``session_id`` binds the device to that session until the next activation:
+        commands of any other session are dropped (counted as ``wrong_session``)."""
         if op == "configure":
             return self.configure({})
         with self._lock:
@@ -202,6 +213,8 @@ class DeviceNode:
                     self._missed = 0
                     self._counting = True
                     self._accept_any = True
+                    self._last_seq = -1  # last_command_seq reports this activation's commands only
+                    self._session_id = session_id
                     self._held = None
                     self._actuation = self._safe
                     self._activated = True
@@ -285,7 +298,7 @@ class DeviceNode:
         elif request.op == "configure":
             reply = self.configure(request.config)
         else:
-            reply = self.control(request.op, request.reason)
+            reply = self.control(request.op, request.reason, request.session_id)
         return encode(reply)
 
     def handle_info(self, payload=None) -> bytes:

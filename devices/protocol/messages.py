@@ -190,6 +190,7 @@ class DeviceControlRequest(Message, frozen=True, kw_only=True, tag="device_contr
     reason: str = ""
     config: dict[str, Any] = {}  # ``configure`` only (while inactive): the device's options, e.g. a
     # simulator's {"patient": "severe", "schedule": "ppc", "patient_params": {"delay_s": 0.3}}
+    session_id: str = ""  # ``activate`` only: the session whose commands the device takes ("": any)
 
 
 class DeviceControlReply(Message, frozen=True, kw_only=True, tag="device_control_reply"):

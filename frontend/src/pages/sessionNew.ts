@@ -258,6 +258,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     // keep values the user typed when switching back and forth between controllers (same name and kind)
     const typed = new Map(paramFields.map(({ spec, f }) => [spec.name, { kind: spec.kind, raw: f.read() }]));
     specs = fieldsFromSchema(c?.params_schema);
+    pendingChecks.length = 0; // the old form's fields are gone
     paramFields = specs.map((spec) => {
       const f = paramField(spec);
       const prev = typed.get(spec.name);
@@ -359,10 +360,15 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     });
   }
 
+  // Submitting checks every field at once: a check still pending from typing must not run after it and wipe
+  // the server's refusal of the value that was sent.
+  const pendingChecks: Array<{ cancel(): void }> = [];
+
   /** Check while typing (debounced), not on blur: a message appearing on blur
    * shifts the layout under the pointer and makes a click on Start miss. */
   function wire(spec: FieldSpec, f: ParamWidget): ParamWidget {
     const later = debounce(() => validateOne(spec, f), 300);
+    pendingChecks.push(later);
     const markChanged = () => f.wrap.classList.toggle("changed", !isDefaultInput(spec, f.read()));
     for (const input of f.inputs) {
       input.addEventListener("input", later);
@@ -446,6 +452,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   // ---- start ----
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
+    for (const check of pendingChecks) check.cancel();
     startMsg.clear();
     const problems: string[] = [];
     let firstBad: HTMLElement | null = null;

@@ -33,12 +33,12 @@ def test_an_mvc_trial_streams_live_envelopes_and_gives_every_channel_its_mvc(rig
     event_listener = rig.z.declare_subscriber(events_key,
                                               lambda s: events.append(decode(events_key, s.payload.to_bytes())))
     try:
-        reply = rig.runtime_query(encode(RuntimeRequest(op="calibrate", session_id="mvc-1", duration_s=1.5)))
+        reply = rig.runtime_query(encode(RuntimeRequest(op="calibrate", session_id="mvc-1", duration_s=3.0)))
         assert reply.ok and reply.status.state == "calibrating", reply
         busy = rig.runtime_query(encode(RuntimeRequest(op="start", session_id="s-1", controller="tpi",
                                                        patient=PATIENT)))
         assert not busy.ok and busy.code == "busy" and "calibrating" in busy.error
-        deadline = time.monotonic() + 6.0
+        deadline = time.monotonic() + 8.0
         while time.monotonic() < deadline and rig.status().state == "calibrating":
             time.sleep(0.1)
         status = rig.status()
@@ -53,7 +53,7 @@ def test_an_mvc_trial_streams_live_envelopes_and_gives_every_channel_its_mvc(rig
     assert events[-1].data["mvc"] == status.mvc and events[-1].data["channels"] == channels
     # the clinician watched the effort: ~50 envelope rows a second, one column per channel, in order
     rows = sum(len(b.t) for b in batches)
-    assert 60 <= rows <= 80, rows
+    assert 140 <= rows <= 160, rows
     assert [b.seq for b in batches] == list(range(len(batches)))
     assert set(batches[0].series) == {f"mvc_envelope_{c}" for c in channels}
     # the device was never activated by the trial

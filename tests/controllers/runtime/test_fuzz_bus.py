@@ -24,9 +24,11 @@ command payloads it had to drop.
 
 Focused tests pin what the fuzzing found: payloads nested deeper than the interpreter's recursion limit (the
 codec raised RecursionError instead of DecodeError: the runtime's loop faulted the session and never answered);
-wildcard keys; and two holes on the command key, kept as strict xfails until fixed (``raises=`` a dedicated
-exception, so that any other failure there still fails): a well-formed Command with a huge seq from another
-publisher locks the runtime out, and stale Commands from another publisher displace the runtime's.
+wildcard keys; and two holes it found on the command key, now closed: a well-formed Command with a huge seq
+from another publisher (dropped when it is not the session's; applied when it copies the session's id — only
+access control on the bus could stop that — and then the runtime faults the session at the next state, since
+the device reports a command it never sent), and stale Commands from another publisher that displaced the
+runtime's (an old seq is dropped on arrival now).
 
 Each test has its own device and runtime (a fresh id), one pair at a time on the machine. The devices run
 with a 500 ms watchdog (``WATCHDOG_PERIODS``) rather than 40 ms, so that a loaded machine does not trip it.
@@ -553,6 +555,8 @@ def command_fate(payload: bytes, device_id: str, dof: int) -> str:
         return "drop:wrong_device"
     if any(values and len(values) != dof for values in (command.motor_torque, command.stiffness, command.position)):
         return "drop:wrong_dof"
+    if not command.protective_stop and command.session_id != SESSION:
+        return "drop:wrong_session"  # the device takes the commands of the session it was activated for
     if command.protective_stop or command.seq > STALE_MAX:
         reject()  # a stop request is obeyed from anyone; a fresh seq is test_an_impostor_command_with_a_huge_seq_...
     return "stale"
@@ -612,52 +616,50 @@ def test_garbage_device_commands_are_dropped_counted_and_change_nothing(bus):
     stale, dropped, reasons = int(match[1]), int(match[2]), ast.literal_eval(match[3])
     expected = {fate.split(":", 1)[1]: n for fate, n in sent.items() if fate.startswith("drop:")}
     assert dropped == sum(expected.values()) and reasons == expected, (final, sent)
-    # a stale command is counted when it is the newest at a tick; one that a fresher command of the runtime
-    # superseded before the tick is not; the runtime's own commands are never stale
-    assert stale <= sent.get("stale", 0), (final, sent)
+    # a stale command is counted on arrival; the runtime's own commands are never stale
+    assert stale == sent.get("stale", 0), (final, sent)
     print(f"\ncommand fuzz: sent {sent}; device: {final.split('commands ', 1)[-1]}")
 
 
-class ImpostorTookOver(AssertionError):
-    """The bug the next test documents showed itself (any other failure there is a real one)."""
-
-
-@pytest.mark.xfail(strict=True, raises=ImpostorTookOver,
-                   reason="BUG (reported): a well-formed Command with a seq far above the runtime's, once applied, "
-                          "makes every later command of the runtime stale; the device's watchdog trips and the "
-                          "session faults")
-def test_an_impostor_command_with_a_huge_seq_does_not_take_the_device_from_the_runtime(rig: Rig):
+def test_an_impostor_command_is_dropped_or_stops_the_session_at_once(rig: Rig):
+    """A Command with a seq far above the runtime's from another publisher: dropped when it is not the
+    session's (the session runs on); when it copies the session's id the device applies it (only access
+    control on the bus could stop that), and the runtime faults the session at the next state, saying why —
+    before its own commands, now stale, could trip the watchdog."""
     before = Snapshot.of(rig.status())
     seq_before = rig.wait_streaming(1)
     publisher = rig.z.declare_publisher(keys.device_command(rig.id))
-    impostor = encode(Command(device_id=rig.id, seq=2**62, state_seq=rig.watch.state.seq, motor_torque=[0.0],
-                              stiffness=list(rig.info.stiffness_min), session_id=SESSION))
-    # copies for up to 50 control periods, until the device reports it applied: one alone is applied only
-    # when no command of the runtime supersedes it before the device's next tick (often, not always)
-    end = time.monotonic() + 50 / rig.info.rate_hz
-    while time.monotonic() < end and rig.watch.state.last_command_seq < 2**62:
-        publisher.put(impostor)
-        time.sleep(0.0002)
-    publisher.undeclare()
-    time.sleep(WATCHDOG_PERIODS / rig.info.rate_hz + 0.3)
-    with rig.watch.lock:
-        latest = rig.watch.state
+
+    def flood(session_id: str) -> None:
+        command = encode(Command(device_id=rig.id, seq=2**62, state_seq=rig.watch.state.seq, motor_torque=[0.0],
+                                 stiffness=list(rig.info.stiffness_min), session_id=session_id))
+        end = time.monotonic() + 50 / rig.info.rate_hz  # one alone may be superseded before the device's tick
+        while time.monotonic() < end and rig.watch.state.last_command_seq < 2**62:
+            publisher.put(command)
+            time.sleep(0.0002)
+
+    try:
+        flood("someone-else")
+        time.sleep(0.3)
+        assert rig.watch.state.last_command_seq < 2**62
+        assert_session_healthy(rig, before, seq_before)
+        flood(SESSION)
+    finally:
+        publisher.undeclare()
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline and rig.status().state != "faulted":
+        time.sleep(0.02)
     status = rig.status()
-    if latest.last_command_seq >= 2**62:  # the device applied it: every command of the runtime is stale now
-        raise ImpostorTookOver(f"device {latest.status} ({latest.reason}), last_command_seq "
-                               f"{latest.last_command_seq}; session {status.state}: {status.fault}")
-    assert_session_healthy(rig, before, seq_before)
+    assert status.state == "faulted" and "never sent" in status.fault, status
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline and rig.watch.state.status != "protective_stop":
+        time.sleep(0.01)
+    with rig.watch.lock:
+        assert rig.watch.state.status == "protective_stop", rig.watch.state
+        kinds = [e.kind for e in rig.watch.events]
+    assert "safety_stop" in kinds and "watchdog" not in kinds, kinds
 
 
-class StaleCommandsDisplaced(AssertionError):
-    """The bug the next test documents showed itself (any other failure there is a real one)."""
-
-
-@pytest.mark.xfail(strict=True, raises=StaleCommandsDisplaced,
-                   reason="BUG (reported): a stale Command (seq long passed) from another publisher replaces the "
-                          "runtime's pending command when it arrives after it and before the device's tick; that "
-                          "period's command of the runtime is lost (at about one per period: enough to trip a "
-                          "20-period watchdog)")
 def test_stale_commands_from_another_publisher_do_not_displace_the_runtimes(rig: Rig):
     """While the runtime commands, the share of device states reporting a missed period (no new command since
     the last tick) is the same with stale commands from another publisher arriving as without them."""
@@ -687,7 +689,7 @@ def test_stale_commands_from_another_publisher_do_not_displace_the_runtimes(rig:
     subscriber = rig.z.declare_subscriber(keys.device_state(rig.id), on_state)
     publisher = rig.z.declare_publisher(keys.device_command(rig.id), congestion_control=zenoh.CongestionControl.BLOCK)
     stale = encode(Command(device_id=rig.id, seq=0, state_seq=0, motor_torque=[0.0],
-                           stiffness=list(rig.info.stiffness_min)))
+                           stiffness=list(rig.info.stiffness_min), session_id=SESSION))  # the session's own id
     try:
         quiet, quiet_worst = phase(1.0, lambda: None)
         flooded, flooded_worst = phase(1.5, lambda: publisher.put(stale))
@@ -695,11 +697,11 @@ def test_stale_commands_from_another_publisher_do_not_displace_the_runtimes(rig:
         publisher.undeclare()
         subscriber.undeclare()
     status = rig.status()
-    if flooded > quiet + 0.25:  # measured with the bug: 1-3 % without, 82-97 % with
-        raise StaleCommandsDisplaced(
-            f"states with a missed period: {quiet:.0%} without, {flooded:.0%} with stale commands from another "
-            f"publisher (worst run {quiet_worst} vs {flooded_worst} periods; a default device trips at 20); "
-            f"session {status.state} {status.fault}")
+    # measured before the fix: 1-3 % without, 82-97 % with
+    assert flooded <= quiet + 0.25, (
+        f"states with a missed period: {quiet:.0%} without, {flooded:.0%} with stale commands from another "
+        f"publisher (worst run {quiet_worst} vs {flooded_worst} periods; a default device trips at 20); "
+        f"session {status.state} {status.fault}")
     assert_session_healthy(rig, before, seq_before)
 
 

@@ -224,7 +224,8 @@ def test_stale_commands_do_not_feed_the_watchdog(bus):
     for _ in range(25):
         node.on_command(command_bytes(ID, 10))  # the same seq again and again
         node.tick()
-    assert node.status == "protective_stop" and node.stats["stale"] == 20
+    # each repeat is stale on arrival (dropped there, so it cannot displace a newer command either)
+    assert node.status == "protective_stop" and node.stats["stale"] == 25
     control(node, "reset")
     control(node, "activate")
     node.on_command(command_bytes(ID, 0))  # after activation a restarted runtime may count from 0 again
