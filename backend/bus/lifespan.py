@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import threading
 
@@ -13,6 +14,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 
 from backend.bus.bridge import BusBridge
+from backend.calibrations import store as calibrations
 from backend.live.hub import LiveHub
 from backend.recorder.recorder import Recorder
 from backend.settings import Settings
@@ -51,6 +53,7 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     bridge.add_telemetry_sink(hub.publish_batch)
     bridge.add_event_sink(recorder.submit_event)
     bridge.add_event_sink(hub.publish_event)
+    bridge.add_event_sink(functools.partial(calibrations.on_event, app.state.sessionmaker))
     bridge.add_runtime_lost_sink(recorder.submit_runtime_lost)
     bridge.add_runtime_found_sink(recorder.submit_runtime_found)
     if viewer is not None:

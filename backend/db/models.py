@@ -73,6 +73,25 @@ class Patient(Base):
         return f"Patient(id={self.id!r}, code={self.code!r})"
 
 
+class MvcCalibration(Base):
+    """One MVC calibration trial of a patient on a device: per sEMG channel, the value (mV) sessions on that
+    device's channels normalise with. ``status``: running → done (``mvc_mV`` set) or failed (``error``)."""
+
+    __tablename__ = "mvc_calibrations"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    patient_id: Mapped[int] = mapped_column(ForeignKey("patients.id", ondelete="RESTRICT"), index=True)
+    device_id: Mapped[str] = mapped_column(String(64))
+    channels: Mapped[list[str]] = mapped_column(default=list)
+    duration_s: Mapped[float] = mapped_column(Float)
+    status: Mapped[str] = mapped_column(String(16), default="running")
+    mvc_mV: Mapped[list[float] | None]
+    error: Mapped[str] = mapped_column(Text, default="")
+    created_by_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="RESTRICT"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None]
+
+
 class TherapySession(Base):
     """One therapy session of a patient on a device, run by a controller with parameters."""
 

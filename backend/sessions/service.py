@@ -14,6 +14,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.audit.service import record
+from backend.calibrations.store import latest_mvc
 from backend.bus import BusBridge, RuntimeUnavailable
 from backend.db.base import utcnow
 from backend.db.models import Patient, TherapySession, User
@@ -107,8 +108,12 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
                              created_by_id=user.id)
     db.add(session)
     db.commit()
+    profile = patient_profile(patient)
+    mvc = latest_mvc(db, patient.id, entry.info.emg_channels) if entry.info is not None else None
+    if mvc is not None:  # the patient's own calibration; without one the device's nominal values are used
+        profile["mvc"] = mvc
     request = RuntimeRequest(op="start", session_id=str(session.id), controller=body.controller,
-                             params=body.params, patient=patient_profile(patient), supervision=body.supervision)
+                             params=body.params, patient=profile, supervision=body.supervision)
     try:
         reply = await ask_runtime(bridge, body.device_id, request, timeout)
         if not reply.ok:

@@ -434,7 +434,10 @@ class RuntimeNode:
         self.backend_lost_at = None  # the policy acts on a loss during the session, not on a tool's session
         self._publish_event(loop.event("started", f"session started: {request.controller} on {self.device_id}",
                                        {"params": request.params, "device": info.kind,
-                                        "supervision": request.supervision}))
+                                        "supervision": request.supervision,
+                                        # the sEMG normalisation, and whether it is the patient's own
+                                        "mvc": [float(v) for v in loop.conditioner.mvc],
+                                        "mvc_from": "patient" if request.patient.get("mvc") else "device"}))
 
     def _stop_command(self) -> bytes:
         """An out-of-band protective-stop command: obeyed by the device whatever its seq."""

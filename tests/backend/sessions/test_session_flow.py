@@ -174,3 +174,36 @@ def test_a_therapist_steers_the_running_session(stack: Stack):
         for kind in ("forced_mode", "params_changed", "paused", "resumed", "estop", "faulted"):
             assert kind in kinds, f"no {kind} event in {kinds}"
         assert client.post("/api/v1/devices/pvsed-1/reset").status_code == 200
+
+
+def test_an_mvc_calibration_runs_on_the_device_and_normalises_the_next_session(stack: Stack):
+    with stack.client("therapist") as client:
+        patient = _patient_id(client)
+        base = f"/api/v1/patients/{patient}/calibrations"
+        unknown = client.post(base, json={"device_id": "nope-1"})
+        assert unknown.status_code == 409 and unknown.json()["detail"].startswith("Device nope-1 is not online")
+        started = client.post(base, json={"device_id": "pvsed-1", "duration_s": 1.0})
+        assert started.status_code == 202, started.text
+        calibration = started.json()
+        assert calibration["status"] == "running" and calibration["channels"] == ["biceps", "triceps"]
+        done = _wait(lambda: (c := client.get(f"{base}/{calibration['id']}").json())["status"] != "running" and c,
+                     10, "the end of the trial")
+        assert done["status"] == "done" and len(done["mvc_mV"]) == 2 and min(done["mvc_mV"]) > 0, done
+        assert [c["id"] for c in client.get(base).json()][0] == calibration["id"]
+        # the next session on the device normalises with it
+        response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": "pvsed-1",
+                                                         "controller": "tpi", "params": {}})
+        assert response.status_code == 201, response.text
+        sid = response.json()["id"]
+        busy = client.post(base, json={"device_id": "pvsed-1", "duration_s": 1.0})
+        assert busy.status_code == 409 and "busy with session" in busy.json()["detail"]
+        started_event = _wait(lambda: next((e for e in client.get(f"/api/v1/sessions/{sid}/events").json()
+                                            if e["kind"] == "started"), None), 5, "the started event")
+        assert started_event["data"]["mvc_from"] == "patient"
+        assert started_event["data"]["mvc"] == pytest.approx(done["mvc_mV"])
+        assert client.post(f"/api/v1/sessions/{sid}/stop").status_code == 200
+    with stack.client("admin") as admin:
+        assert admin.post(base, json={"device_id": "pvsed-1"}).status_code == 403
+        audit = admin.get("/api/v1/audit", params={"entity": "mvc_calibration"}).json()
+        actions = {row["action"] for row in audit["items"]}
+        assert {"calibration.start", "calibration.done"} <= actions, actions
