@@ -3,6 +3,7 @@
 // triggers `onUnauthorized` (the app sends the user back to /login).
 
 import type {
+  Calibration,
   ControllerInfo,
   Device,
   Page,
@@ -335,6 +336,18 @@ export class ApiClient {
   }
   createPatient(p: PatientCreate): Promise<Patient> {
     return this.request("POST", "/patients", { json: p });
+  }
+  listCalibrations(patientId: number, signal?: AbortSignal): Promise<Calibration[]> {
+    return this.request("GET", `/patients/${encodeURIComponent(patientId)}/calibrations`, { signal });
+  }
+  getCalibration(patientId: number, id: number, signal?: AbortSignal): Promise<Calibration> {
+    return this.request("GET", `/patients/${encodeURIComponent(patientId)}/calibrations/${encodeURIComponent(id)}`, { signal });
+  }
+  /** Start an MVC trial on a device (answered at once, status "running"; poll getCalibration). */
+  startCalibration(patientId: number, deviceId: string, durationS: number): Promise<Calibration> {
+    return this.request("POST", `/patients/${encodeURIComponent(patientId)}/calibrations`, {
+      json: { device_id: deviceId, duration_s: durationS },
+    });
   }
 
   // ---- devices & controllers ----

@@ -217,3 +217,18 @@ export const CONTROLLER_COLUMNS: Readonly<Record<string, readonly string[]>> = {
     "emg_deltoid_anterior", "emg_deltoid_posterior",
   ],
 };
+
+/** An MVC calibration trial of a patient on a device (``/patients/{id}/calibrations``). */
+export interface Calibration {
+  id: number;
+  patient_id: number;
+  device_id: string;
+  channels: string[];
+  duration_s: number;
+  status: "running" | "done" | "failed" | string;
+  /** Per channel, in the order of `channels` (mV); null until done. */
+  mvc_mV: number[] | null;
+  error: string;
+  created_at: string;
+  finished_at: string | null;
+}

@@ -103,3 +103,24 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     session_id = session_url.rstrip("/").rsplit("/", 1)[-1]
     table.get_by_role("link", name=f"#{session_id}").or_(table.get_by_text(f"#{session_id}")).first.wait_for(
         timeout=10_000)
+
+
+def test_a_therapist_runs_an_mvc_trial_from_the_patient_page(stack: Stack, page, tmp_path):
+    page.goto(f"{stack.url}/login")
+    page.get_by_test_id("login-username").fill("therapist")
+    page.get_by_test_id("login-password").fill(DEMO_PASSWORD)
+    page.get_by_test_id("login-submit").click()
+    page.wait_for_url("**/patients", timeout=10_000)
+    page.get_by_test_id("patients-table").get_by_text("P-0001").click()
+    section = page.get_by_test_id("calibration")
+    section.wait_for(timeout=10_000)
+    device = page.get_by_test_id("calibration-device")
+    _wait_for(lambda: "pvsed-1 (biceps, triceps)" in device.inner_text(), 10, "the device with its sEMG channels")
+    page.get_by_test_id("calibration-duration").fill("1")
+    page.get_by_test_id("calibration-run").click()
+    status = page.get_by_test_id("calibration-status")
+    _wait_for(lambda: status.inner_text().startswith("Calibrated: biceps"), 15, "the trial's result")
+    assert "The next session on pvsed-1 uses it." in status.inner_text()
+    rows = page.get_by_test_id("calibrations-table").locator("tbody tr")
+    _wait_for(lambda: rows.count() >= 1 and "mV" in rows.first.inner_text(), 5, "the trial in the list")
+    section.screenshot(path=str(tmp_path / "calibration.png"))
