@@ -239,8 +239,9 @@ class Recorder:
                 if pending and pending.batches:
                     self._write(session.id, pending)
                 session.status, session.stopped_at = "faulted", utcnow()
-                session.fault_reason = (f"the control runtime of device {device_id} stopped; the device went "
-                                        f"into its protective stop")
+                session.fault_reason = (f"the control runtime of device {device_id} left the bus (its process "
+                                        f"stopped, or the bus went down); the device went into its protective "
+                                        f"stop. The session's events hold what the runtime recorded")
             db.commit()
             ended = [str(s.id) for s in live]
         for bus_id in ended:
