@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.stack import DEMO_PASSWORD, Stack, start_stack
+from benchmarks.stack import Stack, start_stack
+from tests.e2e.helpers import sign_in
 
 pytestmark = pytest.mark.e2e
 
@@ -57,15 +58,6 @@ def _wait_for(predicate, timeout: float, what: str) -> None:
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
-def _sign_in(stack: Stack, page) -> None:
-    page.route("**/viewer/**", lambda route: route.abort())  # the 3D view is another test's subject; spare the CPU
-    page.goto(f"{stack.url}/login")
-    page.get_by_test_id("login-username").fill("therapist")
-    page.get_by_test_id("login-password").fill(DEMO_PASSWORD)
-    page.get_by_test_id("login-submit").click()
-    page.wait_for_url("**/patients", timeout=10_000)
-
-
 @pytest.mark.parametrize("controller", list(CASES))
 def test_a_2dof_session_shows_its_controllers_charts(stack_2dof: Stack, page, controller: str):
     device, charts, readouts, first_format = CASES[controller]
@@ -76,7 +68,7 @@ def test_a_2dof_session_shows_its_controllers_charts(stack_2dof: Stack, page, co
         assert response.status_code == 201, response.text
         session = response.json()["id"]
     try:
-        _sign_in(stack_2dof, page)
+        sign_in(stack_2dof, page, without_3d_view=True)
         page.goto(f"{stack_2dof.url}/sessions/{session}")
         page.locator(f'.session-charts[data-layout="{controller}"]').wait_for(timeout=10_000)
         for chart in charts:
@@ -109,7 +101,7 @@ def test_the_new_session_form_sets_a_per_axis_pair(stack_2dof: Stack, page, tmp_
     posted: list[dict] = []
     page.on("request", lambda r: posted.append(r.post_data_json)
             if r.method == "POST" and r.url.endswith("/api/v1/sessions") else None)
-    _sign_in(stack_2dof, page)
+    sign_in(stack_2dof, page, without_3d_view=True)
     page.goto(f"{stack_2dof.url}/sessions/new")
     page.get_by_test_id("new-session-patient").select_option(index=1)
     device = page.get_by_test_id("new-session-device")

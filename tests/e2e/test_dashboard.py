@@ -7,7 +7,8 @@ import time
 
 import pytest
 
-from benchmarks.stack import DEMO_PASSWORD, Stack
+from benchmarks.stack import Stack
+from tests.e2e.helpers import sign_in
 
 pytestmark = pytest.mark.e2e
 
@@ -35,11 +36,7 @@ def test_a_wrong_password_is_refused_with_a_message(stack: Stack, page):
 
 
 def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_path):
-    page.goto(f"{stack.url}/login")
-    page.get_by_test_id("login-username").fill("therapist")
-    page.get_by_test_id("login-password").fill(DEMO_PASSWORD)
-    page.get_by_test_id("login-submit").click()
-    page.wait_for_url("**/patients", timeout=10_000)
+    sign_in(stack, page)
     page.get_by_test_id("patients-table").get_by_text("P-0001").wait_for()
 
     page.goto(f"{stack.url}/sessions/new")
@@ -106,11 +103,7 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
 
 
 def test_a_therapist_runs_an_mvc_trial_from_the_patient_page(stack: Stack, page, tmp_path):
-    page.goto(f"{stack.url}/login")
-    page.get_by_test_id("login-username").fill("therapist")
-    page.get_by_test_id("login-password").fill(DEMO_PASSWORD)
-    page.get_by_test_id("login-submit").click()
-    page.wait_for_url("**/patients", timeout=10_000)
+    sign_in(stack, page)
     page.get_by_test_id("patients-table").get_by_text("P-0001").click()
     section = page.get_by_test_id("calibration")
     section.wait_for(timeout=10_000)
