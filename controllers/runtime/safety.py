@@ -51,6 +51,7 @@ class Supervisor:
         self._stiffness_step = [STIFFNESS_SLEW_RANGES_PER_S * (hi - lo) * dt
                                 for lo, hi in zip(info.stiffness_min, info.stiffness_max)]
         self._torque_step = [TORQUE_SLEW_LIMITS_PER_S * limit * dt for limit in info.torque_max]
+        self._torque_min = [-limit for limit in info.torque_max]
         self._last: dict[str, list[float]] = {}  # the set-points sent last (the slew limits' start)
         self.saturations = 0
         self.rate_limited = 0
@@ -63,11 +64,12 @@ class Supervisor:
               state: DeviceState) -> tuple[dict[str, list[float]], str]:
         """Return the set-points to send and a fault text ("" when all is well)."""
         for name, values in setpoints.items():
-            if any(not math.isfinite(v) for v in values):
+            if not math.isfinite(sum(values)):  # any NaN or inf makes the sum non-finite (one C loop per tick)
                 return setpoints, f"controller produced a non-finite {name}; protective stop"
-        for name, value in row.items():
-            if isinstance(value, float) and math.isinf(value):
-                return setpoints, f"controller produced an infinite {name}; protective stop"
+        values = row.values()
+        if math.inf in values or -math.inf in values:  # NaN is allowed in a row: "not defined here"
+            name = next(k for k, v in row.items() if isinstance(v, float) and math.isinf(v))
+            return setpoints, f"controller produced an infinite {name}; protective stop"
         for i, q in enumerate(state.q):
             if q < self.q_min[i] - ROM_MARGIN_RAD or q > self.q_max[i] + ROM_MARGIN_RAD:
                 return setpoints, (f"joint {self.info.joint_names[i]} at {math.degrees(q):.1f}° left its range "
@@ -75,7 +77,7 @@ class Supervisor:
         safe = dict(setpoints)
         limited = False
         if "motor_torque" in safe:
-            torque = self._saturate(safe["motor_torque"], [-t for t in self.info.torque_max], self.info.torque_max)
+            torque = self._saturate(safe["motor_torque"], self._torque_min, self.info.torque_max)
             safe["motor_torque"], hit = self._slew("motor_torque", torque, self._torque_step)
             limited = limited or hit
         if "stiffness" in safe and self.info.stiffness_max:
