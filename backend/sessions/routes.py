@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import io
+from collections.abc import Iterator
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, WebSocket, status
 from fastapi.exceptions import RequestValidationError
+from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 from starlette.websockets import WebSocketDisconnect
 
@@ -27,6 +30,7 @@ from backend.sessions.schemas import (
 from backend.sessions.service import SessionError
 from backend.viewer.routes import create_ticket, viewer_url
 from devices.protocol import RuntimeRequest
+from devices.protocol.recording import write_preamble, write_rows
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 # clinicians manage sessions, therapists run them (docs/architecture.md; the full matrix comes with roles)
@@ -139,6 +143,35 @@ def get_telemetry(session_id: int, db: DbSession, _user: CurrentUser, start: flo
     t, series, decimated = telemetry.minmax_decimate(t, series, max_points)
     t_list, series_lists = telemetry.as_json_lists(t, series)
     return Telemetry(t=t_list, series=series_lists, decimated=decimated)
+
+
+@router.get("/{session_id}/export.csv", response_class=StreamingResponse,
+            responses={200: {"content": {"text/csv": {}}, "description": "The canonical recording (docs/recording-format.md)"}})
+def export_csv(session_id: int, request: Request, db: DbSession, _user: CurrentUser) -> StreamingResponse:
+    """Every recorded sample in the canonical recording columns, streamed chunk by chunk (a long session is
+    never held in memory whole)."""
+    session = _get(db, session_id)
+    controller = session.controller
+    metadata = {"session": session.id, "patient": session.patient.code, "device": session.device_id,
+                "status": session.status, "supervision": session.supervision, "params": session.params,
+                "started_at": session.started_at.isoformat() if session.started_at else "",
+                "stopped_at": session.stopped_at.isoformat() if session.stopped_at else ""}
+    sessionmaker = request.app.state.sessionmaker
+
+    def rows() -> Iterator[str]:
+        buffer = io.StringIO()
+        write_preamble(buffer, controller, metadata)
+        with sessionmaker() as chunk_db:  # its own: the request's session is closed before streaming ends
+            for t, series in telemetry.iter_chunks(chunk_db, session_id):
+                write_rows(buffer, controller, t, series)
+                yield buffer.getvalue()
+                buffer.seek(0)
+                buffer.truncate()
+        yield buffer.getvalue()
+
+    filename = f"session-{session.id}-{session.patient.code}.csv"
+    return StreamingResponse(rows(), media_type="text/csv; charset=utf-8",
+                             headers={"Content-Disposition": f'attachment; filename="{filename}"'})
 
 
 @router.get("/{session_id}/events", response_model=list[EventPublic])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 from sqlalchemy import select
@@ -33,6 +34,13 @@ def load(db: Session, session_id: int, start: float | None = None,
     if end is not None:
         mask &= t <= end
     return t[mask], {name: values[mask] for name, values in data.items()}
+
+
+def iter_chunks(db: Session, session_id: int) -> Iterator[tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """A session's samples chunk by chunk, in order (for streaming: one ~1 s chunk in memory at a time)."""
+    query = select(TelemetryChunk).where(TelemetryChunk.session_id == session_id).order_by(TelemetryChunk.seq)
+    for chunk in db.scalars(query):
+        yield decode_chunk(chunk.data, chunk.columns, chunk.n_samples)
 
 
 def minmax_decimate(t: np.ndarray, series: dict[str, np.ndarray],

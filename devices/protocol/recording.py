@@ -34,15 +34,26 @@ def write_csv(stream: IO[str], controller: str, t: Sequence[float], series: Mapp
               metadata: Mapping[str, Any] | None = None) -> int:
     """Write a recording of ``controller``'s columns (series: name → per-tick values; a missing column is
     written empty; ``mode`` as codes) and return the number of rows. Floats keep full precision."""
-    names = [c.name for c in COLUMNS_BY_CONTROLLER[controller]]
+    write_preamble(stream, controller, metadata)
+    return write_rows(stream, controller, t, series)
+
+
+def write_preamble(stream: IO[str], controller: str, metadata: Mapping[str, Any] | None = None) -> None:
+    """The ``#`` metadata lines and the header row; then any number of :func:`write_rows` calls (a stream
+    written piece by piece, e.g. chunk by chunk from the database)."""
     stream.write(f"# rehab recording, format {FORMAT_VERSION}\n")
     stream.write(f"# controller: {controller}\n")
     for key, value in (metadata or {}).items():
         if key == "controller":
             continue
         stream.write(f"# {key}: {value if isinstance(value, str) else json.dumps(value)}\n")
+    csv.writer(stream, lineterminator="\n").writerow(header(controller))
+
+
+def write_rows(stream: IO[str], controller: str, t: Sequence[float], series: Mapping[str, Sequence[float]]) -> int:
+    """Rows of ``controller``'s columns after :func:`write_preamble`; returns how many."""
+    names = [c.name for c in COLUMNS_BY_CONTROLLER[controller]]
     writer = csv.writer(stream, lineterminator="\n")
-    writer.writerow(header(controller))
     empty = [math.nan] * len(t)
     columns = [series.get(name, empty) for name in names]
     mode_at = names.index(MODE.name)

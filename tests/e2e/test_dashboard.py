@@ -94,6 +94,14 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     # the review shows the recording with the same charts
     page.locator('.session-charts[data-layout="tpi"]').get_by_test_id("chart-tpi").locator("canvas").wait_for(
         timeout=15_000)
+    # and exports it: the canonical recording, downloaded with the signed-in user's token
+    with page.expect_download(timeout=15_000) as download:
+        page.get_by_test_id("session-export").click()
+    saved = tmp_path / download.value.suggested_filename
+    download.value.save_as(saved)
+    assert saved.name.startswith("session-") and saved.suffix == ".csv"
+    lines = saved.read_text().splitlines()
+    assert "# controller: tpi" in lines and len([line for line in lines if not line.startswith("#")]) > 500
 
     page.goto(f"{stack.url}/sessions")
     table = page.get_by_test_id("sessions-table")

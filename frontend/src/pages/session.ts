@@ -76,6 +76,30 @@ function sessionHeading(s: Session, ctl: ControllerInfo | null, statusEl: HTMLEl
   );
 }
 
+/** Download the recording (the API needs the bearer token, so a plain link would not do). */
+function exportButton(ctx: PageContext, id: number, filename: string): HTMLElement {
+  const btn = h("button", { type: "button", class: "btn", testid: "session-export" }, "Export CSV");
+  btn.addEventListener("click", async () => {
+    btn.disabled = true;
+    btn.textContent = "Exporting…";
+    try {
+      const text = await ctx.app.api.exportSessionCsv(id, ctx.signal);
+      const url = URL.createObjectURL(new Blob([text], { type: "text/csv" }));
+      const a = h("a", { href: url, download: filename });
+      document.body.append(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(url), 10_000);
+      btn.textContent = "Export CSV";
+    } catch (e) {
+      btn.textContent = `Export failed: ${describeError(e)} Try again.`;
+    } finally {
+      btn.disabled = false;
+    }
+  });
+  return btn;
+}
+
 /** Who watched the patient, as the clinician reads it. */
 function supervisionText(supervision: string | undefined): string {
   return supervision === "local" ? "therapist at the device" : "supervised from the dashboard";
@@ -565,7 +589,12 @@ async function renderReview(
             ],
             "session-facts",
           ),
-          h("div", { class: "actions" }, h("a", { class: "btn", href: `/sessions/new?patient_id=${session.patient_id}` }, "New session for this patient")),
+          h(
+            "div",
+            { class: "actions" },
+            h("a", { class: "btn", href: `/sessions/new?patient_id=${session.patient_id}` }, "New session for this patient"),
+            exportButton(ctx, session.id, `session-${session.id}-${session.patient_code}.csv`),
+          ),
         ),
         h(
           "section",

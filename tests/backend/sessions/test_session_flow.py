@@ -16,6 +16,8 @@ from collections.abc import Iterator
 import pytest
 from websockets.sync.client import connect
 
+from devices.adapters.replay.files import load_csv
+from devices.protocol import recording
 from tests.backend.conftest import BACKENDS
 from benchmarks.stack import Stack, start_stack
 
@@ -89,6 +91,21 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         assert all(b > a for a, b in zip(telemetry["t"], telemetry["t"][1:])), "samples out of order or twice"
         listed = client.get("/api/v1/sessions", params={"patient_id": session["patient_id"]}).json()
         assert session["id"] in [s["id"] for s in listed["items"]]
+        # the CSV export: the canonical recording, every sample once, readable by the replay adapter's reader
+        export = client.get(f"/api/v1/sessions/{session['id']}/export.csv")
+        assert export.status_code == 200 and export.headers["content-type"].startswith("text/csv")
+        assert f'filename="session-{session["id"]}-' in export.headers["content-disposition"]
+        lines = export.text.splitlines()
+        comments = [line for line in lines if line.startswith("#")]
+        assert comments[1] == "# controller: tpi" and any(line.startswith("# params: ") for line in comments)
+        body = lines[len(comments):]
+        assert body[0].split(",") == recording.header("tpi")
+        assert len(body) - 1 == recorded["sample_count"]
+        assert [float(row.split(",", 1)[0]) for row in body[1:4]] == telemetry["t"][:3]
+        saved = stack.data_dir / f"export-{session['id']}.csv"
+        saved.write_text(export.text)
+        replayable = load_csv(saved)  # the replay adapter plays it back as a live device
+        assert replayable.dof == 1 and len(replayable.t) == recorded["sample_count"]
         # the stiffness stays in the device's range and K_d is the healthy arm's, not a constant
         k = [v for v in telemetry["series"]["stiffness_measured_0"] if v is not None]
         assert 16.9 <= min(k) and max(k) <= 119.5
