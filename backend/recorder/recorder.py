@@ -17,6 +17,8 @@ import queue
 import threading
 import time
 from collections.abc import Callable
+
+import numpy as np
 from dataclasses import dataclass, field
 
 from sqlalchemy import select
@@ -26,7 +28,10 @@ from backend.db.base import utcnow
 from backend.db.models import SessionEvent as EventRow
 from backend.db.models import TelemetryChunk, TherapySession
 from backend.recorder.chunks import encode_chunk
+from backend.sessions import telemetry
+from controllers.simulate.summary import summarise
 from devices.protocol import RuntimeStatus, SessionEvent, SpoolReply, TelemetryBatch
+from devices.protocol.columns import MODE_NAMES
 
 log = logging.getLogger(__name__)
 
@@ -227,6 +232,8 @@ class Recorder:
                 if end_state == "faulted":
                     session.fault_reason = event.message
             db.commit()
+        if end_state:
+            self._summarise(pk)
         if end_state and self.on_session_ended:
             self.on_session_ended(event.session_id, end_state)
 
@@ -244,6 +251,8 @@ class Recorder:
                                         f"stop. The session's events hold what the runtime recorded")
             db.commit()
             ended = [str(s.id) for s in live]
+        for bus_id in ended:
+            self._summarise(int(bus_id))
         for bus_id in ended:
             log.warning("session %s faulted: runtime of %s lost", bus_id, device_id)
             if self.on_session_ended:
@@ -290,13 +299,29 @@ class Recorder:
             self._store_event(event, caught_up=True)
         return True
 
+    def _summarise(self, pk: int) -> None:
+        """The session's summary from everything recorded (again when a spool fills it in later)."""
+        with self.sessions() as db:
+            session = db.get(TherapySession, pk)
+            if session is None:
+                return
+            t, series = telemetry.load(db, pk)
+            codes = series.get("mode", np.full(t.size, np.nan))
+            modes = [MODE_NAMES.get(int(c), "") if math.isfinite(c) else "" for c in codes]
+            rate = (1.0 / float(np.median(np.diff(t)))) if t.size > 1 else 1.0
+            session.summary = _jsonable(summarise(series, modes, t.size / rate))
+            db.commit()
+
     def _runtime_found(self, device_id: str) -> None:
         with self.sessions() as db:
             latest = db.scalar(select(TherapySession.id).where(TherapySession.device_id == device_id,
                                                                TherapySession.started_at.is_not(None))
                                .order_by(TherapySession.id.desc()).limit(1))
-        if latest is not None:
-            self._catch_up(latest, upto=None)
+        if latest is not None and self._catch_up(latest, upto=None):
+            with self.sessions() as db:
+                ended = db.get(TherapySession, latest).status not in LIVE
+            if ended:
+                self._summarise(latest)  # with what the spool filled in
 
     def _reconcile(self) -> None:
         with self.sessions() as db:
@@ -319,6 +344,7 @@ class Recorder:
                                         f"{now}); its recorded data is kept")
                 db.commit()
             log.warning("session %s faulted at reconciliation", pk)
+            self._summarise(pk)
             if self.on_session_ended:
                 self.on_session_ended(str(pk), "faulted")
 
@@ -326,3 +352,14 @@ class Recorder:
 def _stored_seqs(db: Session, pk: int) -> set[int]:
     rows = db.execute(select(TelemetryChunk.seq, TelemetryChunk.last_seq).where(TelemetryChunk.session_id == pk))
     return {seq for first, last in rows for seq in range(first, last + 1)}
+
+
+def _jsonable(value):
+    """NaN → None, numpy scalars → floats: the summary goes into a JSON column."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value

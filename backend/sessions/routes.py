@@ -145,6 +145,18 @@ def get_telemetry(session_id: int, db: DbSession, _user: CurrentUser, start: flo
     return Telemetry(t=t_list, series=series_lists, decimated=decimated)
 
 
+@router.get("/{session_id}/summary", response_model=dict[str, Any],
+            responses={409: {"description": "The session has not ended yet"}})
+def get_summary(session_id: int, db: DbSession, _user: CurrentUser) -> dict[str, Any]:
+    """The session's numbers, computed when it ends (the TPI paper's Table I per session; keys and units:
+    ``controllers.simulate.summary``)."""
+    session = _get(db, session_id)
+    if session.summary is None:
+        raise HTTPException(status.HTTP_409_CONFLICT, f"Session {session_id} is {session.status}: its summary is "
+                                                      f"computed when it ends")
+    return session.summary
+
+
 @router.get("/{session_id}/export.csv", response_class=StreamingResponse,
             responses={200: {"content": {"text/csv": {}}, "description": "The canonical recording (docs/recording-format.md)"}})
 def export_csv(session_id: int, request: Request, db: DbSession, _user: CurrentUser) -> StreamingResponse:

@@ -5,7 +5,10 @@ Keys (SI; per-joint values are lists in joint order, per-axis values in task-axi
 (the law's stiffness columns, in their units: see ``devices.protocol.columns``); ``mode_fractions`` (share
 of periods per shown mode); ``mean_abs_tau_cmd`` (N·m); on 2-DOF devices ``mean_abs_error_xy`` (m,
 |x_ref − x|, |y_ref − y|); for TPI ``mean_tpi``; for PPC ``max_bound_violation`` (m: the largest
-|err_i| − bound_i over the session; ≤ 0 means the error never left the bound) and ``mean_jsi``.
+|err_i| − bound_i over the session; ≤ 0 means the error never left the bound) and ``mean_jsi``;
+``range_of_motion`` (rad, max q_i − min q_i); ``patient_in_charge_share`` (the share of periods shown in
+patient-in-charge); ``mean_abs_tau_h`` (N·m, the patient's torque where measured or estimated) and on the
+end-effector ``mean_force`` (N, |F| at the handle) — the TPI paper's Table I, per session.
 """
 
 from __future__ import annotations
@@ -40,7 +43,13 @@ def summarise(series: Mapping[str, np.ndarray], modes: Sequence[str], duration_s
     summary["mean_stiffness_ref"] = [_mean(k) for k in _indexed(series, "stiffness_ref_")]
     modes = np.asarray(modes, dtype=object)
     summary["mode_fractions"] = {m: (float(np.mean(modes == m)) if len(modes) else 0.0) for m in MODE_CODES}
+    summary["patient_in_charge_share"] = summary["mode_fractions"]["patient_in_charge"]
     summary["mean_abs_tau_cmd"] = [_mean(np.abs(tau)) for tau in _indexed(series, "tau_cmd_")]
+    summary["mean_abs_tau_h"] = [_mean(np.abs(tau)) for tau in _indexed(series, "tau_h_")]
+    summary["range_of_motion"] = [(float(np.nanmax(a) - np.nanmin(a)) if np.isfinite(a).any() else None) for a in q]
+    if "force_x" in series and "force_y" in series:
+        summary["mean_force"] = _mean(np.hypot(np.asarray(series["force_x"], dtype=float),
+                                               np.asarray(series["force_y"], dtype=float)))
     if "x" in series and "x_ref" in series:
         summary["mean_abs_error_xy"] = [_mean(np.abs(np.asarray(series[f"{a}_ref"]) - np.asarray(series[a])))
                                         for a in ("x", "y")]

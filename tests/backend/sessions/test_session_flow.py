@@ -61,6 +61,8 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         assert response.status_code == 201, response.text
         session = response.json()
         assert session["status"] == "running"
+        early = client.get(f"/api/v1/sessions/{session['id']}/summary")
+        assert early.status_code == 409 and "computed when it ends" in early.json()["detail"]
         token = client.headers["Authorization"].split()[1]
         ws_url = stack.url.replace("http", "ws") + f"/api/v1/sessions/{session['id']}/live?token={token}"
         samples, kinds, seqs = 0, set(), []
@@ -106,6 +108,14 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         saved.write_text(export.text)
         replayable = load_csv(saved)  # the replay adapter plays it back as a live device
         assert replayable.dof == 1 and len(replayable.t) == recorded["sample_count"]
+        # the summary, computed at the stop from the recording
+        summary = _wait(lambda: (r := client.get(f"/api/v1/sessions/{session['id']}/summary")).status_code == 200
+                        and r.json(), 10, "the summary")
+        assert summary["duration_s"] == pytest.approx(recorded["sample_count"] / 500.0, rel=0.02)
+        assert 0 < summary["mean_abs_error"][0] < 0.5 and 16.9 <= summary["mean_stiffness"][0] <= 119.5
+        assert summary["range_of_motion"][0] > 0.3  # the curl moves the elbow
+        assert sum(summary["mode_fractions"].values()) == pytest.approx(1.0, abs=0.01)
+        assert summary["patient_in_charge_share"] == summary["mode_fractions"]["patient_in_charge"]
         # the stiffness stays in the device's range and K_d is the healthy arm's, not a constant
         k = [v for v in telemetry["series"]["stiffness_measured_0"] if v is not None]
         assert 16.9 <= min(k) and max(k) <= 119.5
