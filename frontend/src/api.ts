@@ -375,6 +375,10 @@ export class ApiClient {
   createSession(s: SessionCreate): Promise<Session> {
     return this.request("POST", "/sessions", { json: s });
   }
+  /** A finished session's numbers (409 while it runs). */
+  getSessionSummary(id: number, signal?: AbortSignal): Promise<Record<string, unknown>> {
+    return this.request("GET", `/sessions/${encodeURIComponent(id)}/summary`, { signal });
+  }
   /** The session's canonical recording as CSV text (docs/recording-format.md). */
   exportSessionCsv(id: number, signal?: AbortSignal): Promise<string> {
     return this.request("GET", `/sessions/${encodeURIComponent(id)}/export.csv`, { signal });

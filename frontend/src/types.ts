@@ -105,6 +105,8 @@ export interface ControllerInfo {
   title: string;
   device_kinds: string[];
   params_schema: ParamsSchema;
+  /** Its recording columns with their units (the registry's description). */
+  columns?: Array<{ name: string; unit: string; description?: string }>;
 }
 
 /** "starting", "running" and "paused" are live; "stopped" and "faulted" are final. */

@@ -94,6 +94,12 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     # the review shows the recording with the same charts
     page.locator('.session-charts[data-layout="tpi"]').get_by_test_id("chart-tpi").locator("canvas").wait_for(
         timeout=15_000)
+    # its summary: the numbers of the TPI paper's Table I for this session, angles in degrees
+    summary = page.get_by_test_id("session-summary-table")
+    summary.wait_for(timeout=15_000)
+    assert "Mean tracking error" in summary.inner_text() and "°" in summary.inner_text()
+    assert "N·m/rad" in summary.inner_text() and "Share in patient-in-charge" in summary.inner_text()
+    page.screenshot(path=str(tmp_path / "review.png"), full_page=True)
     # and exports it: the canonical recording, downloaded with the signed-in user's token
     with page.expect_download(timeout=15_000) as download:
         page.get_by_test_id("session-export").click()

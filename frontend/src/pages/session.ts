@@ -3,6 +3,7 @@ import { ApiError, describeError } from "../api";
 import { FrameThrottle, RollingBuffer } from "../buffer";
 import { SessionCharts } from "../charts";
 import { h, messageBox, setChildren } from "../dom";
+import { summaryRows } from "../summary";
 import { CONNECTION_LABELS, LiveConnection, liveUrl, type ConnectionState } from "../live";
 import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
 import { describeDefault, displayParam, fieldsFromSchema, withDefaults, type FieldSpec } from "../params";
@@ -74,6 +75,31 @@ function sessionHeading(s: Session, ctl: ControllerInfo | null, statusEl: HTMLEl
       h("span", { testid: "session-supervision" }, supervisionText(s.supervision)),
     ),
   );
+}
+
+/** The session's summary, filled in when the backend has it (computed at the end of the session). */
+function summaryCard(ctx: PageContext, session: Session, ctl: ControllerInfo | null): HTMLElement {
+  const body = h("div", { testid: "session-summary" }, h("p", { class: "loading" }, "Loading the summary…"));
+  const load = async () => {
+    // computed by the backend once the recording is complete: a just-stopped session has it within seconds
+    for (let attempt = 0; attempt < 20 && !ctx.signal.aborted; attempt++) {
+      try {
+        const summary = await ctx.app.api.getSessionSummary(session.id, ctx.signal);
+        setChildren(body, table("session-summary-table", "Session summary", ["Measure", "Value"], summaryRows(summary, ctl)));
+        return;
+      } catch (e) {
+        if (ctx.signal.aborted) return;
+        if (!(e instanceof ApiError && e.status === 409)) {
+          setChildren(body, h("p", { class: "msg msg-error", role: "alert" }, `Could not load the summary. ${describeError(e)}`));
+          return;
+        }
+        setChildren(body, h("p", { class: "muted" }, "The summary is being computed…"));
+        await new Promise((r) => setTimeout(r, 1000));
+      }
+    }
+  };
+  void load();
+  return h("section", { class: "card", "aria-labelledby": "summary-title" }, h("h2", { id: "summary-title" }, "Summary"), body);
 }
 
 /** Download the recording (the API needs the bearer token, so a plain link would not do). */
@@ -596,6 +622,7 @@ async function renderReview(
             exportButton(ctx, session.id, `session-${session.id}-${session.patient_code}.csv`),
           ),
         ),
+        summaryCard(ctx, session, ctl),
         h(
           "section",
           { class: "card", "aria-labelledby": "params-title" },
