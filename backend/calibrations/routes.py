@@ -6,8 +6,12 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, HTTPException, Request, status
+from fastapi import APIRouter, Depends, HTTPException, Request, WebSocket, status
 from sqlalchemy import select
+
+from backend.auth.service import AuthError, user_from_token
+from backend.calibrations.store import bus_id
+from backend.live.tasks import relay
 
 from backend.calibrations import service
 from backend.calibrations.schemas import CalibrationCreate, CalibrationOut
@@ -52,3 +56,22 @@ def get_calibration(patient_id: int, calibration_id: int, db: DbSession, _user: 
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"Calibration {calibration_id} of patient {patient_id} "
                                                        f"not found")
     return CalibrationOut.model_validate(calibration)
+
+
+@router.websocket("/{calibration_id}/live")
+async def live(websocket: WebSocket, patient_id: int, calibration_id: int, token: str = "") -> None:
+    """The trial's live sEMG envelopes (``telemetry`` messages, columns ``mvc_envelope_<channel>``, mV) and
+    its events, as the session live socket sends them."""
+    with websocket.app.state.sessionmaker() as db:
+        try:
+            user_from_token(db, token)
+        except AuthError as exc:
+            await websocket.close(code=4401, reason=exc.detail)
+            return
+        calibration = db.get(MvcCalibration, calibration_id)
+        if calibration is None or calibration.patient_id != patient_id:
+            await websocket.close(code=4404, reason=f"Calibration {calibration_id} not found")
+            return
+        first = {"type": "status", "status": calibration.status}
+        key = bus_id(calibration)
+    await relay(websocket, websocket.app.state.live, key, first)

@@ -1,10 +1,15 @@
-"""Running the two directions of a socket (or any coroutines) until the first one ends."""
+"""Running the two directions of a socket (or any coroutines) until the first one ends; relaying a bus
+session's live messages (``LiveHub``) to one WebSocket."""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 from collections.abc import Coroutine
 from typing import Any
+
+from fastapi import WebSocket
+from starlette.websockets import WebSocketDisconnect
 
 
 async def until_first_returns(*coroutines: Coroutine[Any, Any, Any]) -> None:
@@ -16,3 +21,27 @@ async def until_first_returns(*coroutines: Coroutine[Any, Any, Any]) -> None:
         for task in tasks:
             task.cancel()
         await asyncio.gather(*tasks, return_exceptions=True)
+
+
+async def relay(websocket: WebSocket, hub, bus_id: str, first: dict[str, Any]) -> None:
+    """Accept ``websocket``, send ``first``, then every hub message of ``bus_id`` until the browser leaves."""
+    await websocket.accept()
+    queue = hub.subscribe(bus_id)
+    try:
+        await websocket.send_json(first)
+
+        async def forward() -> None:
+            while True:
+                await websocket.send_text((await queue.get()).decode())
+
+        async def drain() -> None:  # notices the browser leaving
+            while (await websocket.receive())["type"] != "websocket.disconnect":
+                pass
+
+        await until_first_returns(forward(), drain())
+    except WebSocketDisconnect:
+        pass
+    finally:
+        hub.unsubscribe(bus_id, queue)
+        with contextlib.suppress(Exception):
+            await websocket.close()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import io
 from collections.abc import Iterator
 from typing import Annotated, Any
@@ -11,12 +10,11 @@ from fastapi import APIRouter, Depends, HTTPException, Query, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
-from starlette.websockets import WebSocketDisconnect
 
 from backend.auth.service import AuthError, user_from_token
 from backend.db.models import SessionEvent, TherapySession, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, require_roles
-from backend.live.tasks import until_first_returns
+from backend.live.tasks import relay
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
     EventPublic,
@@ -214,24 +212,4 @@ async def live(websocket: WebSocket, session_id: int, token: str = "") -> None:
             await websocket.close(code=4404, reason=f"Session {session_id} not found")
             return
         current = session.status
-    hub = websocket.app.state.live
-    await websocket.accept()
-    queue = hub.subscribe(str(session_id))
-    try:
-        await websocket.send_json({"type": "status", "status": current})
-
-        async def forward() -> None:
-            while True:
-                await websocket.send_text((await queue.get()).decode())
-
-        async def drain() -> None:  # notices the browser leaving
-            while (await websocket.receive())["type"] != "websocket.disconnect":
-                pass
-
-        await until_first_returns(forward(), drain())
-    except WebSocketDisconnect:
-        pass
-    finally:
-        hub.unsubscribe(str(session_id), queue)
-        with contextlib.suppress(Exception):
-            await websocket.close()
+    await relay(websocket, websocket.app.state.live, str(session_id), {"type": "status", "status": current})

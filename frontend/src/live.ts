@@ -4,9 +4,19 @@
 import { CLOSE_BAD_TOKEN, CLOSE_UNKNOWN_SESSION, type LiveMessage } from "./types";
 import { API_PREFIX } from "./api";
 
-export function liveUrl(loc: { protocol: string; host: string }, sessionId: number, token: string): string {
+function socketUrl(loc: { protocol: string; host: string }, path: string, token: string): string {
   const scheme = loc.protocol === "https:" ? "wss:" : "ws:";
-  return `${scheme}//${loc.host}${API_PREFIX}/sessions/${encodeURIComponent(sessionId)}/live?token=${encodeURIComponent(token)}`;
+  return `${scheme}//${loc.host}${API_PREFIX}${path}?token=${encodeURIComponent(token)}`;
+}
+
+export function liveUrl(loc: { protocol: string; host: string }, sessionId: number, token: string): string {
+  return socketUrl(loc, `/sessions/${encodeURIComponent(sessionId)}/live`, token);
+}
+
+/** The live sEMG envelopes of an MVC trial. */
+export function calibrationLiveUrl(loc: { protocol: string; host: string }, patientId: number, calibrationId: number,
+                                   token: string): string {
+  return socketUrl(loc, `/patients/${encodeURIComponent(patientId)}/calibrations/${encodeURIComponent(calibrationId)}/live`, token);
 }
 
 function isNumArray(a: unknown): a is number[] {

@@ -123,8 +123,12 @@ def test_a_therapist_runs_an_mvc_trial_from_the_patient_page(stack: Stack, page,
     section.wait_for(timeout=10_000)
     device = page.get_by_test_id("calibration-device")
     _wait_for(lambda: "pvsed-1 (biceps, triceps)" in device.inner_text(), 10, "the device with its sEMG channels")
-    page.get_by_test_id("calibration-duration").fill("1")
+    page.get_by_test_id("calibration-duration").fill("2")
     page.get_by_test_id("calibration-run").click()
+    # the effort, live: one meter per channel moves with its envelope while the patient contracts
+    biceps = page.get_by_test_id("effort-biceps")
+    _wait_for(lambda: biceps.count() and float(biceps.evaluate("m => m.value")) > 0, 5, "the live biceps envelope")
+    assert "mV" in page.get_by_test_id("calibration-live").inner_text()
     status = page.get_by_test_id("calibration-status")
     _wait_for(lambda: status.inner_text().startswith("Calibrated: biceps"), 15, "the trial's result")
     assert "The next session on pvsed-1 uses it." in status.inner_text()

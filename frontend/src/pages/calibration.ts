@@ -5,6 +5,7 @@
 import type { PageContext } from "../app";
 import { describeError } from "../api";
 import { h, messageBox, setChildren } from "../dom";
+import { calibrationLiveUrl } from "../live";
 import { table } from "../ui";
 import type { Calibration, Device, Patient } from "../types";
 import { fmt, formatDateTime } from "../units";
@@ -32,6 +33,8 @@ export function calibrationSection(patient: Patient, ctx: PageContext): HTMLElem
   const runBtn = h("button", { type: "button", class: "btn", testid: "calibration-run" }, "Run MVC trial");
   const progress = h("progress", { max: "1", value: "0", hidden: true, testid: "calibration-progress" });
   const status = h("p", { class: "muted", "aria-live": "polite", testid: "calibration-status" });
+  // live effort: one meter per channel, the envelope (mV) against the largest seen in this trial
+  const meters = h("div", { class: "effort", testid: "calibration-live" });
   const mayRun = MAY_CALIBRATE.has(ctx.app.user?.role ?? "");
 
   const form = mayRun
@@ -42,6 +45,7 @@ export function calibrationSection(patient: Patient, ctx: PageContext): HTMLElem
         h("div", { class: "field" }, h("label", { for: "cal-duration" }, "Trial length (s)"), duration),
         h("div", { class: "actions" }, runBtn),
         progress,
+        meters,
         status,
       )
     : h("p", { class: "muted" }, "Clinicians and therapists run calibrations.");
@@ -87,6 +91,7 @@ export function calibrationSection(patient: Patient, ctx: PageContext): HTMLElem
     runBtn.disabled = true;
     try {
       let c = await api.startCalibration(patient.id, deviceSel.value, seconds);
+      const live = watchEffort(c);
       const t0 = performance.now();
       progress.hidden = false;
       status.textContent = "Ask the patient to contract as hard as they can, and hold it…";
@@ -95,6 +100,7 @@ export function calibrationSection(patient: Patient, ctx: PageContext): HTMLElem
         progress.value = Math.min(1, (performance.now() - t0) / 1000 / seconds);
         c = await api.getCalibration(patient.id, c.id, ctx.signal);
       }
+      live?.close();
       progress.hidden = true;
       if (c.status === "done") status.textContent = `Calibrated: ${valuesText(c)}. The next session on ${c.device_id} uses it.`;
       else msg.error(`The trial failed: ${c.error}. Check the electrodes and try again.`);
@@ -106,6 +112,38 @@ export function calibrationSection(patient: Patient, ctx: PageContext): HTMLElem
       runBtn.disabled = false;
     }
   });
+
+  /** Open the trial's live socket and move one meter per channel with its envelope. */
+  function watchEffort(c: Calibration): WebSocket | null {
+    const token = api.tokens.get();
+    if (!token) return null;
+    const rows = c.channels.map((name) => {
+      const meter = h("meter", { min: "0", max: "1", value: "0", testid: `effort-${name}` });
+      const value = h("span", { class: "effort-value" }, "—");
+      return { name, meter, value, peak: 1e-6, row: h("div", { class: "effort-row" }, h("span", null, name), meter, value) };
+    });
+    setChildren(meters, rows.map((r) => r.row));
+    const ws = new WebSocket(calibrationLiveUrl(window.location, patient.id, c.id, token));
+    ws.onmessage = (ev) => {
+      let msg: { type?: string; series?: Record<string, Array<number | null>> };
+      try {
+        msg = JSON.parse(String(ev.data));
+      } catch {
+        return;
+      }
+      if (msg.type !== "telemetry" || !msg.series) return;
+      for (const r of rows) {
+        const values = (msg.series[`mvc_envelope_${r.name}`] ?? []).filter((v): v is number => typeof v === "number");
+        if (!values.length) continue;
+        const latest = values[values.length - 1];
+        r.peak = Math.max(r.peak, ...values);
+        r.meter.max = r.peak;
+        r.meter.value = latest;
+        r.value.textContent = `${fmt(latest, 3)} mV`;
+      }
+    };
+    return ws;
+  }
 
   void loadList();
   if (mayRun) void loadDevices();
