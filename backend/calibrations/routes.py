@@ -9,9 +9,8 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, HTTPException, Request, WebSocket, status
 from sqlalchemy import select
 
-from backend.auth.service import AuthError, user_from_token
 from backend.calibrations.store import bus_id
-from backend.live.tasks import relay
+from backend.live.tasks import relay, signed_in
 
 from backend.calibrations import service
 from backend.calibrations.schemas import CalibrationCreate, CalibrationOut
@@ -63,10 +62,7 @@ async def live(websocket: WebSocket, patient_id: int, calibration_id: int, token
     """The trial's live sEMG envelopes (``telemetry`` messages, columns ``mvc_envelope_<channel>``, mV) and
     its events, as the session live socket sends them."""
     with websocket.app.state.sessionmaker() as db:
-        try:
-            user_from_token(db, token)
-        except AuthError as exc:
-            await websocket.close(code=4401, reason=exc.detail)
+        if not await signed_in(websocket, db, token):
             return
         calibration = db.get(MvcCalibration, calibration_id)
         if calibration is None or calibration.patient_id != patient_id:

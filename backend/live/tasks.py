@@ -9,7 +9,10 @@ from collections.abc import Coroutine
 from typing import Any
 
 from fastapi import WebSocket
+from sqlalchemy.orm import Session
 from starlette.websockets import WebSocketDisconnect
+
+from backend.auth.service import AuthError, user_from_token
 
 
 async def until_first_returns(*coroutines: Coroutine[Any, Any, Any]) -> None:
@@ -21,6 +24,16 @@ async def until_first_returns(*coroutines: Coroutine[Any, Any, Any]) -> None:
         for task in tasks:
             task.cancel()
         await asyncio.gather(*tasks, return_exceptions=True)
+
+
+async def signed_in(websocket: WebSocket, db: Session, token: str) -> bool:
+    """True for a valid access token; otherwise the handshake is closed with 4401 and the reason."""
+    try:
+        user_from_token(db, token)
+    except AuthError as exc:
+        await websocket.close(code=4401, reason=exc.detail)
+        return False
+    return True
 
 
 async def relay(websocket: WebSocket, hub, bus_id: str, first: dict[str, Any]) -> None:

@@ -11,10 +11,9 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
-from backend.auth.service import AuthError, user_from_token
 from backend.db.models import SessionEvent, TherapySession, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, require_roles
-from backend.live.tasks import relay
+from backend.live.tasks import relay, signed_in
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
     EventPublic,
@@ -202,10 +201,7 @@ def get_viewer(session_id: int, request: Request, db: DbSession, user: CurrentUs
 async def live(websocket: WebSocket, session_id: int, token: str = "") -> None:
     """Telemetry batches, events and status of one session as JSON text messages (see docs/bus-protocol.md)."""
     with websocket.app.state.sessionmaker() as db:
-        try:
-            user_from_token(db, token)
-        except AuthError as exc:
-            await websocket.close(code=4401, reason=exc.detail)
+        if not await signed_in(websocket, db, token):
             return
         session = db.get(TherapySession, session_id)
         if session is None:
