@@ -63,6 +63,7 @@ def require_roles(*roles: str) -> Callable[[User], User]:
         return user
 
     _check.__name__ = f"require_{'_or_'.join(roles)}"
+    _check.roles = roles  # read by backend.permissions (the documented matrix)
     return _check
 
 
@@ -86,3 +87,13 @@ def get_websocket_user(conn: HTTPConnection, token: Annotated[str | None, Query(
 
 
 WebSocketUser = Annotated[User, Depends(get_websocket_user)]
+
+
+def bus_of(request: HTTPConnection):
+    """The app's bus bridge; 503 with what to do when this server runs without the device bus."""
+    bus = getattr(request.app.state, "bus", None)
+    if bus is None:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE,
+                            "This server runs without the device bus (REHAB_BUS_ENABLED=false): devices and sessions "
+                            "are out of reach; start it with the bus enabled")
+    return bus

@@ -15,7 +15,7 @@ from backend.live.tasks import relay, signed_in
 from backend.calibrations import service
 from backend.calibrations.schemas import CalibrationCreate, CalibrationOut
 from backend.db.models import MvcCalibration, User
-from backend.deps import CurrentUser, DbSession, SettingsDep, require_roles
+from backend.deps import CurrentUser, DbSession, SettingsDep, bus_of, require_roles
 from backend.patients.service import get_patient_or_404
 from backend.sessions.service import SessionError
 
@@ -29,11 +29,8 @@ Calibrator = Annotated[User, Depends(require_roles("clinician", "therapist"))]
 async def start_calibration(patient_id: int, body: CalibrationCreate, request: Request, db: DbSession,
                             user: Calibrator, settings: SettingsDep) -> CalibrationOut:
     patient = get_patient_or_404(db, patient_id)
-    bridge = getattr(request.app.state, "bus", None)
-    if bridge is None:
-        raise HTTPException(status.HTTP_409_CONFLICT, "The bus is not enabled on this server")
     try:
-        calibration = await service.start(db, bridge, user, patient, body.device_id, body.duration_s,
+        calibration = await service.start(db, bus_of(request), user, patient, body.device_id, body.duration_s,
                                           settings.runtime_timeout_s)
     except SessionError as exc:
         raise HTTPException(exc.status_code, exc.detail) from None

@@ -12,7 +12,7 @@ from pydantic import BaseModel
 from backend.audit.service import record
 from backend.bus import RuntimeUnavailable
 from backend.db.models import User
-from backend.deps import CurrentUser, require_roles
+from backend.deps import CurrentUser, bus_of, require_roles
 from devices.protocol import RuntimeRequest
 
 router = APIRouter(prefix="/devices", tags=["devices"])
@@ -36,7 +36,7 @@ def _public(entry) -> DevicePublic:
 
 @router.get("", response_model=list[DevicePublic])
 async def list_devices(request: Request, _user: CurrentUser) -> list[DevicePublic]:
-    bridge = request.app.state.bus
+    bridge = bus_of(request)
     entries = sorted(bridge.devices.values(), key=lambda e: e.device_id)
     missing = [e.device_id for e in entries if e.online and e.info is None]
     await asyncio.gather(*(asyncio.to_thread(bridge.device_info, device_id, 1.0) for device_id in missing))
@@ -45,7 +45,7 @@ async def list_devices(request: Request, _user: CurrentUser) -> list[DevicePubli
 
 @router.get("/{device_id}", response_model=DevicePublic)
 async def get_device(device_id: str, request: Request, _user: CurrentUser) -> DevicePublic:
-    bridge = request.app.state.bus
+    bridge = bus_of(request)
     entry = bridge.devices.get(device_id)
     if entry is None:
         raise HTTPException(404, f"Device {device_id} is not known: no device node with that id has joined the bus")
@@ -59,7 +59,7 @@ async def get_device(device_id: str, request: Request, _user: CurrentUser) -> De
                         504: {"description": "Runtime silent"}})
 async def reset_device(device_id: str, request: Request, user: DeviceOperator) -> DevicePublic:
     """Leave a latched protective stop or E-stop (after the cause is understood) so a session can start."""
-    bridge = request.app.state.bus
+    bridge = bus_of(request)
     entry = bridge.devices.get(device_id)
     if entry is None or not entry.runtime_online:
         raise HTTPException(409, f"No control runtime is running for device {device_id}; it cannot be reset")

@@ -12,7 +12,7 @@ from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
 from backend.db.models import SessionEvent, TherapySession, User
-from backend.deps import CurrentUser, DbSession, SettingsDep, require_roles
+from backend.deps import CurrentUser, DbSession, SettingsDep, bus_of, require_roles
 from backend.live.tasks import relay, signed_in
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
@@ -46,7 +46,7 @@ def _raise(exc: SessionError) -> None:
 async def create_session(body: SessionCreate, request: Request, db: DbSession, user: SessionRunner,
                          settings: SettingsDep) -> SessionPublic:
     try:
-        session = await service.start(db, request.app.state.bus, user, body, settings.runtime_timeout_s)
+        session = await service.start(db, bus_of(request), user, body, settings.runtime_timeout_s)
     except SessionError as exc:
         _raise(exc)
     return service.public(session)
@@ -77,7 +77,7 @@ async def stop_session(session_id: int, request: Request, db: DbSession, user: S
                        settings: SettingsDep) -> SessionPublic:
     session = _get(db, session_id)
     try:
-        session = await service.stop(db, request.app.state.bus, user, session, settings.runtime_timeout_s)
+        session = await service.stop(db, bus_of(request), user, session, settings.runtime_timeout_s)
     except SessionError as exc:
         _raise(exc)
     return service.public(session)
@@ -86,7 +86,7 @@ async def stop_session(session_id: int, request: Request, db: DbSession, user: S
 async def _control(session_id: int, request: Request, db, user: User, settings, runtime_request) -> SessionPublic:
     session = _get(db, session_id)
     try:
-        session = await service.control(db, request.app.state.bus, user, session, runtime_request,
+        session = await service.control(db, bus_of(request), user, session, runtime_request,
                                         settings.runtime_timeout_s)
     except SessionError as exc:
         _raise(exc)
