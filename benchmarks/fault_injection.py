@@ -122,7 +122,7 @@ class BusProbe:
         self.z.close()
 
 
-def _check(name: str, measured: float, bound: float, unit: str) -> dict:
+def _check(measured: float, bound: float, unit: str) -> dict:
     return {"measured": round(measured, 4), "bound": round(bound, 4), "unit": unit, "ok": measured <= bound}
 
 
@@ -228,7 +228,7 @@ def kill_runtime(stack: Stack, probe: BusProbe, device_id: str = "pvsed-1") -> d
         if again.status_code == 201:
             client.post(f"/api/v1/sessions/{again.json()['id']}/stop")
     return {
-        "protective_stop_after_kill": _check("stop", arrived - killed_at, 20 / rate + 0.010, "s"),
+        "protective_stop_after_kill": _check(arrived - killed_at, 20 / rate + 0.010, "s"),
         "stop_reason": state.reason,
         "recorded_samples": session["sample_count"],
         "spooled_samples": spool_samples,
@@ -249,7 +249,7 @@ def kill_device(stack: Stack, probe: BusProbe, device_id: str = "pvsed-1") -> di
         session = wait_for(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "faulted"
                            and s, 10, "the recorded fault")
         wait_for(lambda: _device(client, device_id)["online"], 20, "the restarted simulator")
-    return {"fault_event_after_kill": _check("fault", arrived - killed_at, 1.0, "s"),
+    return {"fault_event_after_kill": _check(arrived - killed_at, 1.0, "s"),
             "event": f"{event.kind}: {event.message}", "session_status": session["status"]}
 
 
@@ -314,8 +314,8 @@ def router_restart(stack: Stack, probe: BusProbe, device_id: str = "pvsed-1") ->
                            in ("faulted", "stopped") and s, 15, "the session's end by policy")
         new_session = _start_session(client, device_id)
         client.post(f"/api/v1/sessions/{new_session}/stop")
-    return {"device_noticed_after_kill": _check("device", device_noticed - killed_at, 1.0, "s"),
-            "runtime_noticed_after_kill": _check("runtime", runtime_noticed - killed_at, 1.0, "s"),
+    return {"device_noticed_after_kill": _check(device_noticed - killed_at, 1.0, "s"),
+            "runtime_noticed_after_kill": _check(runtime_noticed - killed_at, 1.0, "s"),
             "bus_back_after_s": round(back_at - killed_at, 2),
             "session_status": session["status"], "fault_reason": session.get("fault_reason") or "",
             "new_session_after_restart": True}

@@ -31,7 +31,7 @@ from backend.recorder.chunks import encode_chunk
 from backend.sessions import telemetry
 from controllers.simulate.summary import summarise
 from devices.protocol import RuntimeStatus, SessionEvent, SpoolReply, TelemetryBatch
-from devices.protocol.columns import MODE_NAMES
+from devices.protocol.columns import mode_name
 
 log = logging.getLogger(__name__)
 
@@ -307,7 +307,7 @@ class Recorder:
                 return
             t, series = telemetry.load(db, pk)
             codes = series.get("mode", np.full(t.size, np.nan))
-            modes = [MODE_NAMES.get(int(c), "") if math.isfinite(c) else "" for c in codes]
+            modes = [mode_name(c) for c in codes]
             rate = (1.0 / float(np.median(np.diff(t)))) if t.size > 1 else 1.0
             session.summary = _jsonable(summarise(series, modes, t.size / rate))
             db.commit()

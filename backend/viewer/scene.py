@@ -12,7 +12,7 @@ import math
 import numpy as np
 import viser
 
-from devices.protocol.columns import MODE_NAMES
+from devices.protocol.columns import mode_name
 
 UPPER_ARM_M = 0.30
 FOREARM_M = 0.30
@@ -66,7 +66,7 @@ class ArmScene:
             share = min(max((stiffness - low) / (high - low), 0.0), 1.0)
             self.joint.scale = 0.7 + 0.9 * share
             self.joint.color = (int(120 + 135 * share), int(160 - 110 * share), int(160 - 110 * share))
-        mode = MODE_NAMES.get(int(mode_code), "") if math.isfinite(mode_code) else ""
+        mode = mode_name(mode_code)
         if mode != self.mode:
             self.mode = mode
             self.link.color = MODE_COLOURS.get(mode, MODE_COLOURS[""])

@@ -95,8 +95,7 @@ class RuntimeNode:
         self.mvc: list[float] = []
         self.backends: set[str] = set()
         self.backend_lost_at: float | None = None  # monotonic time the last backend left during a session
-        self.calibration_wall = 0.0
-        self.calibration_timeout = 0.0
+        self.calibration_deadline = 0.0  # monotonic time by which a trial without sEMG is abandoned
 
         self._command_pub = session.declare_publisher(keys.device_command(device_id), **publisher_qos("command"))
         self._subscribers = [
@@ -123,9 +122,8 @@ class RuntimeNode:
 
     def _enqueue(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
-        if self.state == "calibrating" and key.endswith("/emg"):
-            pass
-        elif self.state not in ("running", "paused"):
+        calibrating_emg = self.state == "calibrating" and key.endswith("/emg")
+        if self.state not in ("running", "paused") and not calibrating_emg:
             # no session: only the device's status matters, so one state in IDLE_STATE_DECIMATION is enough,
             # and sEMG and the reference arm are not needed (an idle runtime then costs next to nothing)
             if not key.endswith("/state"):
@@ -286,11 +284,9 @@ class RuntimeNode:
         if (self.state == "running" and self.loop.supervision == "remote" and self.backend_lost_at is not None
                 and time.monotonic() - self.backend_lost_at >= BACKEND_GRACE_S):
             self.backend_lost_at = None
-            self.loop.paused, self.state = True, "paused"
-            self._publish_event(self.loop.event(
-                "paused", f"session paused: no backend for {BACKEND_GRACE_S:.0f} s and the session is supervised "
-                          f"remotely; a therapist resumes it once the dashboard is back", {"by": "backend_loss"}))
-        if self.state == "calibrating" and time.monotonic() - self.calibration_wall > self.calibration_timeout:
+            self._pause(f"session paused: no backend for {BACKEND_GRACE_S:.0f} s and the session is supervised "
+                        f"remotely; a therapist resumes it once the dashboard is back", {"by": "backend_loss"})
+        if self.state == "calibrating" and time.monotonic() > self.calibration_deadline:
             self._end_calibration(f"the calibration got no sEMG from device {self.device_id} for its trial; "
                                   f"is the device streaming?")
 
@@ -344,8 +340,7 @@ class RuntimeNode:
         if op == "stop":
             self._end_session("stopped", request.reason or "stopped on request", kind="stopped")
         elif op == "pause":
-            self.loop.paused, self.state = True, "paused"
-            self._publish_event(self.loop.event("paused", "session paused"))
+            self._pause("session paused")
         elif op == "resume":
             self.loop.paused, self.state = False, "running"
             self.backend_lost_at = None
@@ -360,6 +355,10 @@ class RuntimeNode:
             except ValueError as exc:
                 raise RuntimeError_("invalid_params", str(exc)) from None
 
+    def _pause(self, message: str, data: dict | None = None) -> None:
+        self.loop.paused, self.state = True, "paused"
+        self._publish_event(self.loop.event("paused", message, data))
+
     def _stopped_error(self, status: str) -> RuntimeError_:
         return RuntimeError_("device_stopped", f"device {self.device_id} is in {status.replace('_', ' ')}"
                                                f"; reset it before starting a session")
@@ -373,8 +372,7 @@ class RuntimeNode:
         except ValueError as exc:
             raise RuntimeError_("bad_request", str(exc)) from None
         self.calibration, self.state, self.fault = calibration, "calibrating", ""
-        self.calibration_wall = time.monotonic()
-        self.calibration_timeout = request.duration_s + STATE_TIMEOUT_S + 1.0
+        self.calibration_deadline = time.monotonic() + request.duration_s + STATE_TIMEOUT_S + 1.0
         self._publish_event(calibration.event(
             "calibrating", f"MVC trial of {request.duration_s:g} s on {', '.join(calibration.info.emg_channels)}: "
                            f"contract as hard as you can", {"duration_s": request.duration_s}))

@@ -106,11 +106,9 @@ class SessionLoop:
             return result
         # the device (active: it counts this activation's commands only) applied a command never sent from here
         if state.status == "active" and state.last_command_seq >= self._command_seq:
-            result.fault = (f"device {self.info.device_id} applied command {state.last_command_seq}, which this "
-                            f"session never sent: another publisher is writing to its command key; protective stop")
-            result.command = self._command_from(state.seq, self.binding.hold_command(self.params, state), stop=True)
-            result.events.append(self.event("safety_stop", result.fault))
-            return result
+            return self._safety_stop(result, state, (
+                f"device {self.info.device_id} applied command {state.last_command_seq}, which this session never "
+                f"sent: another publisher is writing to its command key; protective stop"))
         if not self._started:
             self.supervisor.start_from(state)
             self._started = True
@@ -121,10 +119,7 @@ class SessionLoop:
         outputs, self.state = self.binding.step(self.params, self.state, state, self.reference, self.activation, self.dt)
         setpoints, problem = self.supervisor.check(outputs.setpoints, outputs.row, state)
         if problem:
-            result.fault = problem
-            result.command = self._command_from(state.seq, self.binding.hold_command(self.params, state), stop=True)
-            result.events.append(self.event("safety_stop", problem, {"row": _jsonable(outputs.row)}))
-            return result
+            return self._safety_stop(result, state, problem, {"row": _jsonable(outputs.row)})
         result.command = self._command_from(state.seq, setpoints, stop=False)
         changed = self._follow_mode(outputs.mode)
         if changed:
@@ -139,6 +134,14 @@ class SessionLoop:
             values.append(float(row.get(name, math.nan)))
         if len(self._times) >= self.batch_size:
             result.batch = self.flush()
+        return result
+
+    def _safety_stop(self, result: StepResult, state: DeviceState, problem: str,
+                     data: dict[str, Any] | None = None) -> StepResult:
+        """The session faults: the hold set-points with the protective-stop flag, and a safety_stop event."""
+        result.fault = problem
+        result.command = self._command_from(state.seq, self.binding.hold_command(self.params, state), stop=True)
+        result.events.append(self.event("safety_stop", problem, data))
         return result
 
     def _follow_mode(self, candidate: str) -> bool:

@@ -23,7 +23,7 @@ from controllers.registry import REGISTRY
 from controllers.runtime.session import SessionLoop
 from devices.node.node import DeviceNode
 from devices.protocol import DeviceState, EmgBlock, ReferenceState, decode, encode
-from devices.protocol.columns import MODE_NAMES
+from devices.protocol.columns import mode_name
 from devices.sim.kinds import SimOptions, build_model, kind
 
 DEVICE_FOR = {name: spec.device_kinds[0] for name, spec in REGISTRY.items()}  # each law's own device kind
@@ -174,7 +174,7 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
     t = np.asarray(rows_t)
     gt = np.array([truth[round(x, 6)] for x in t], dtype=float).reshape(len(t), len(truth_names))
     codes = np.asarray(rows.get("mode", []), dtype=float)
-    modes = np.array([MODE_NAMES.get(int(c), "") if math.isfinite(c) else "" for c in codes], dtype=object)
+    modes = np.array([mode_name(c) for c in codes], dtype=object)
     settings = {"controller": controller, "device": device, "patient": patient, "schedule": schedule,
                 "load_kg": load_kg, "seed": seed, "rate_hz": rate_hz, "physics_rate_hz": physics_rate_hz,
                 "delay_periods": delay_periods, "activate_at_s": activate_at_s, "mode": mode or "auto",

@@ -15,6 +15,7 @@ the description below say which, per controller.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 
@@ -28,6 +29,12 @@ TIME = Column("t", "s", "device clock")
 
 MODE_CODES: dict[str, int] = {"patient_in_charge": 0, "cooperation": 1, "robot_in_charge": 2}
 MODE_NAMES: dict[int, str] = {code: name for name, code in MODE_CODES.items()}
+
+
+def mode_name(code: float) -> str:
+    """The mode a recorded ``mode`` value stands for ("" for NaN: no mode shown yet)."""
+    return MODE_NAMES.get(int(code), "") if math.isfinite(code) else ""
+
 MODE = Column("mode", "code", "assistance mode shown to people (held ≥ 0.2 s unless forced): "
                               "0 patient_in_charge, 1 cooperation, 2 robot_in_charge")
 

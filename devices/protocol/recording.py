@@ -13,7 +13,7 @@ import json
 import math
 from typing import IO, Any, Mapping, Sequence
 
-from .columns import COLUMNS_BY_CONTROLLER, MODE, MODE_NAMES, TIME
+from .columns import COLUMNS_BY_CONTROLLER, MODE, TIME, mode_name
 
 FORMAT_VERSION = 1
 
@@ -62,7 +62,7 @@ def write_rows(stream: IO[str], controller: str, t: Sequence[float], series: Map
         for j, values in enumerate(columns):
             value = float(values[k])
             if j == mode_at:
-                row.append(MODE_NAMES.get(int(value), "") if math.isfinite(value) else "")
+                row.append(mode_name(value))
             else:
                 row.append(_cell(value))
         writer.writerow(row)
