@@ -24,6 +24,8 @@ from sqlalchemy import text
 from sqlalchemy.exc import IntegrityError, OperationalError, SQLAlchemyError
 
 from backend.api import api_router, root_router
+from backend.audit.client import ClientAddressMiddleware
+from backend.auth.throttle import LoginThrottle
 from backend.bus.lifespan import bus_lifespan
 from backend.db import create_db_engine, create_session_factory
 from backend.db.migrate import upgrade_head
@@ -168,6 +170,7 @@ def create_app(settings: Settings | None = None, *, lifespan_hooks: Sequence[Lif
     app.state.engine = engine
     app.state.sessionmaker = create_session_factory(engine, settings=settings)
     app.state.lifespan_hooks = list(default_lifespan_hooks() if lifespan_hooks is None else lifespan_hooks)
+    app.state.login_throttle = LoginThrottle(settings.login_address_limit)
 
     if settings.cors_origins:
         app.add_middleware(
@@ -177,6 +180,8 @@ def create_app(settings: Settings | None = None, *, lifespan_hooks: Sequence[Lif
             allow_methods=["*"],
             allow_headers=["*"],
         )
+
+    app.add_middleware(ClientAddressMiddleware)  # the audit log's "from where"
 
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(OperationalError, _database_unavailable)

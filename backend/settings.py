@@ -25,7 +25,10 @@ class Settings(BaseSettings):
     http_host: str = "127.0.0.1"
     http_port: int = 8000
     secret_key: str = DEFAULT_SECRET  # signs access tokens
-    access_token_minutes: int = 480
+    access_token_minutes: int = 30  # short-lived; the dashboard renews its token while it is open
+    login_max_failures: int = 5  # consecutive failed sign-ins that lock an account …
+    login_lockout_minutes: float = 15.0  # … for this long (an admin can unlock it sooner)
+    login_address_limit: str = "20 per 5 minutes"  # failed sign-ins from one client address (any usernames)
     demo_password: str = ""  # demo clinic password; generated and printed when empty
     demo_clinic: bool = True  # seed the demo clinic at start-up when the database has no users
     auto_migrate: bool = True  # run `alembic upgrade head` at backend start-up
@@ -47,8 +50,13 @@ class Settings(BaseSettings):
 
     @model_validator(mode="after")
     def _refuse_default_secret(self) -> "Settings":
-        if self.environment == "production" and self.secret_key == DEFAULT_SECRET:
-            raise ValueError("REHAB_SECRET_KEY is left at its development default; set a long random secret")
+        if self.environment != "development":
+            if self.secret_key == DEFAULT_SECRET:
+                raise ValueError(f"REHAB_SECRET_KEY is left at its development default, which is refused in "
+                                 f"{self.environment}; set a long random secret (e.g. `openssl rand -hex 32`)")
+            if len(self.secret_key.encode()) < 32:
+                raise ValueError("REHAB_SECRET_KEY is shorter than 32 bytes; set a long random secret "
+                                 "(e.g. `openssl rand -hex 32`)")
         return self
 
     @property

@@ -17,6 +17,7 @@ class AuditEntry(BaseModel):
     entity_id: str
     before: dict[str, Any] | None
     after: dict[str, Any] | None
+    client_address: str | None
 
 
 class AuditPage(BaseModel):

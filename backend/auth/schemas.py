@@ -8,3 +8,4 @@ from pydantic import BaseModel
 class Token(BaseModel):
     access_token: str
     token_type: Literal["bearer"] = "bearer"
+    expires_in: int  # s; renew with POST /api/v1/auth/refresh before then

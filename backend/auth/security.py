@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import secrets
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
@@ -35,12 +36,14 @@ def burn_verify_time(password: str) -> None:
     password_hash.verify(password, _DUMMY_HASH)
 
 
-def create_access_token(user_id: int, secret_key: str, minutes: int, *, now: datetime | None = None) -> str:
+def create_access_token(user_id: int, secret_key: str, minutes: float, *, now: datetime | None = None) -> str:
+    """A signed token naming the user (``sub``), unique (``jti``: what signing out revokes), expiring."""
     now = now or datetime.now(UTC)
-    claims: dict[str, Any] = {"sub": str(user_id), "iat": now, "exp": now + timedelta(minutes=minutes)}
+    claims: dict[str, Any] = {"sub": str(user_id), "jti": secrets.token_hex(16), "iat": now,
+                              "exp": now + timedelta(minutes=minutes)}
     return jwt.encode(claims, secret_key, algorithm=ALGORITHM)
 
 
 def decode_access_token(token: str, secret_key: str) -> dict[str, Any]:
     """The token's claims; raises ``jwt.InvalidTokenError`` (also for an expired one or a missing claim)."""
-    return jwt.decode(token, secret_key, algorithms=[ALGORITHM], options={"require": ["sub", "exp"]})
+    return jwt.decode(token, secret_key, algorithms=[ALGORITHM], options={"require": ["sub", "exp", "jti"]})

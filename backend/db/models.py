@@ -27,7 +27,8 @@ from backend.db.base import Base, utcnow
 
 ROLES: Final = ("admin", "clinician", "therapist")
 SIDES: Final = ("left", "right")
-SESSION_STATUSES: Final = ("starting", "running", "paused", "stopped", "faulted")
+# interrupted: the runtime died under the session (its process or the bus); the data recorded so far is kept
+SESSION_STATUSES: Final = ("starting", "running", "paused", "stopped", "faulted", "interrupted")
 
 
 def _in(column: str, values: tuple[str, ...]) -> str:
@@ -45,9 +46,40 @@ class User(Base):
     password_hash: Mapped[str] = mapped_column(String(255))
     is_active: Mapped[bool] = mapped_column(default=True)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # consecutive failed sign-ins; at settings.login_max_failures the account is locked until locked_until
+    failed_logins: Mapped[int] = mapped_column(default=0, server_default="0")
+    locked_until: Mapped[datetime | None]
 
     def __repr__(self) -> str:
         return f"User(id={self.id!r}, username={self.username!r}, role={self.role!r})"
+
+
+class RevokedToken(Base):
+    """An access token signed out before it expired (its ``jti`` claim); rows past ``expires_at`` are purged."""
+
+    __tablename__ = "revoked_tokens"
+
+    jti: Mapped[str] = mapped_column(String(64), primary_key=True)
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"))
+    expires_at: Mapped[datetime] = mapped_column(index=True)
+
+
+class Device(Base):
+    """A device registered with the clinic: who it is, where it stands. Online state comes from the bus;
+    a device is retired, never deleted (sessions refer to its id)."""
+
+    __tablename__ = "devices"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    device_id: Mapped[str] = mapped_column(String(64), unique=True)  # its id on the bus
+    kind: Mapped[str] = mapped_column(String(32))  # pvsed, end_effector, cable_arm
+    name: Mapped[str] = mapped_column(String(200), default="")
+    location: Mapped[str] = mapped_column(String(200), default="")
+    serial_number: Mapped[str] = mapped_column(String(100), default="")
+    notes: Mapped[str] = mapped_column(Text, default="")
+    retired: Mapped[bool] = mapped_column(default=False)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(default=utcnow, onupdate=utcnow)
 
 
 class Patient(Base):
@@ -161,7 +193,9 @@ class TelemetryChunk(Base):
 
 
 class AuditLog(Base):
-    """Append-only record of every change: who, when, what, before → after. Never updated or deleted."""
+    """Append-only record of every change: who, when, what, before → after, from where. Never updated or
+    deleted: no code path does, the flush hook below refuses it, and database triggers (migration 0005) refuse
+    UPDATE, DELETE and TRUNCATE from any client."""
 
     __tablename__ = "audit_log"
     __table_args__ = (Index(None, "entity", "entity_id"),)
@@ -174,6 +208,7 @@ class AuditLog(Base):
     entity_id: Mapped[str] = mapped_column(String(64))
     before: Mapped[dict[str, Any] | None]
     after: Mapped[dict[str, Any] | None]
+    client_address: Mapped[str | None] = mapped_column(String(64))  # the request's client; None: the system
 
     user: Mapped[User | None] = relationship()
 

@@ -56,3 +56,12 @@ def update_user(user_id: int, body: UserUpdate, db: DbSession, admin: AdminUser)
         db, user, by=admin, full_name=body.full_name, role=body.role, is_active=body.is_active, password=body.password
     )
     return UserOut.model_validate(user)
+
+
+@router.post("/{user_id}/unlock", response_model=UserOut)
+def unlock_user(user_id: int, db: DbSession, admin: AdminUser) -> UserOut:
+    """Let a user locked out by failed sign-ins try again now."""
+    user = service.get_user(db, user_id)
+    if user is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"User {user_id} not found")
+    return UserOut.model_validate(service.unlock_user(db, user, by=admin))

@@ -24,6 +24,7 @@ class UserOut(UserPublic):
 
     is_active: bool
     created_at: datetime
+    locked_until: datetime | None  # set while failed sign-ins lock the account (POST …/unlock lifts it)
 
 
 class UserCreate(BaseModel):

@@ -87,3 +87,12 @@ def update_user(
         record(db, by, "user.update", "user", user.id, old, new)
     db.commit()
     return user
+
+
+def unlock_user(db: Session, user: User, *, by: User) -> User:
+    """Lift a lockout by failed sign-ins (and forget the failures so far)."""
+    if user.locked_until is not None or user.failed_logins:
+        record(db, by, "user.unlock", "user", user.id, {"locked_until": user.locked_until}, {"locked_until": None})
+        user.locked_until, user.failed_logins = None, 0
+        db.commit()
+    return user

@@ -168,6 +168,26 @@ export function describeError(err: unknown, hints: Partial<Record<number, string
   return `Something went wrong: ${text}. Reload the page and try again.`;
 }
 
+/** The expiry (ms since the epoch) a JWT states, or null if it cannot be read. */
+export function tokenExpiryMs(token: string): number | null {
+  const payload = token.split(".")[1];
+  if (!payload) return null;
+  try {
+    const json = atob(payload.replace(/-/g, "+").replace(/_/g, "/").padEnd(Math.ceil(payload.length / 4) * 4, "="));
+    const exp = (JSON.parse(json) as { exp?: unknown }).exp;
+    return typeof exp === "number" && Number.isFinite(exp) ? exp * 1000 : null;
+  } catch {
+    return null;
+  }
+}
+
+/** When to renew a token: halfway to its expiry (at least 5 s from now), or null when it cannot be read. */
+export function renewDelayMs(token: string, nowMs: number): number | null {
+  const expiry = tokenExpiryMs(token);
+  if (expiry === null) return null;
+  return Math.max(5_000, (expiry - nowMs) / 2);
+}
+
 export interface TokenStore {
   get(): string | null;
   set(token: string): void;
@@ -319,8 +339,26 @@ export class ApiClient {
     return tok;
   }
 
-  logout(): void {
+  /** Sign the token out on the server (it is refused from then on), then forget it here. */
+  async logout(): Promise<void> {
+    const token = this.tokens.get();
     this.tokens.clear();
+    if (!token) return;
+    try {
+      await this.fetchImpl(this.baseUrl + "/auth/logout", {
+        method: "POST",
+        headers: { Authorization: `Bearer ${token}` },
+      });
+    } catch {
+      /* offline: the token still expires by itself */
+    }
+  }
+
+  /** Trade the current token for a fresh one (the server keeps tokens short-lived). */
+  async refresh(): Promise<TokenResponse> {
+    const tok = await this.request<TokenResponse>("POST", "/auth/refresh");
+    this.tokens.set(tok.access_token);
+    return tok;
   }
 
   me(signal?: AbortSignal): Promise<User> {

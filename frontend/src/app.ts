@@ -1,6 +1,6 @@
 // Application context shared by the pages: API client, router, current user.
 
-import { ApiClient, browserTokenStore } from "./api";
+import { ApiClient, ApiError, browserTokenStore, renewDelayMs } from "./api";
 import { Router, type RouteMatch, type RouteParams } from "./router";
 import type { User } from "./types";
 
@@ -53,6 +53,7 @@ export class App {
   readonly router: Router<RouteName>;
   user: User | null = null;
   private onRoute: (m: RouteMatch<RouteName> | null, url: string) => void;
+  private renewTimer: ReturnType<typeof setTimeout> | null = null;
 
   constructor(onRoute: (m: RouteMatch<RouteName> | null, url: string) => void) {
     this.onRoute = onRoute;
@@ -71,8 +72,27 @@ export class App {
     this.router.navigate(url, opts);
   }
 
+  /** Keep the short-lived token fresh while the page is open: renew it halfway to its expiry. */
+  scheduleRenewal(): void {
+    if (this.renewTimer !== null) clearTimeout(this.renewTimer);
+    this.renewTimer = null;
+    const token = this.api.tokens.get();
+    const delay = token ? renewDelayMs(token, Date.now()) : null;
+    if (delay === null) return;
+    this.renewTimer = setTimeout(() => {
+      this.api.refresh().then(
+        () => this.scheduleRenewal(),
+        (err: unknown) => {
+          // 401 already led to the login page; otherwise (offline) try again shortly
+          if (!(err instanceof ApiError && err.status === 401)) this.renewTimer = setTimeout(() => this.scheduleRenewal(), 30_000);
+        },
+      );
+    }, delay);
+  }
+
   /** The token is gone or rejected: back to the login page, then back here. */
   sessionExpired(): void {
+    if (this.renewTimer !== null) clearTimeout(this.renewTimer);
     this.user = null;
     const here = this.router.currentUrl();
     if (here.startsWith("/login")) return;
@@ -81,7 +101,8 @@ export class App {
   }
 
   logout(): void {
-    this.api.logout();
+    if (this.renewTimer !== null) clearTimeout(this.renewTimer);
+    void this.api.logout();
     this.user = null;
     this.navigate("/login", { replace: false });
   }

@@ -120,6 +120,7 @@ async function onRoute(match: RouteMatch<RouteName> | null, url: string): Promis
     setChildren(main, h("p", { class: "loading" }, "Loading…"));
     try {
       app.user = await app.api.me(ac.signal);
+      app.scheduleRenewal(); // once per sign-in (and per page load)
     } catch (e) {
       if (token !== renderToken) return;
       if ((e as { status?: number }).status === 401) return; // redirected to /login

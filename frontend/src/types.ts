@@ -14,6 +14,8 @@ export interface User {
 export interface TokenResponse {
   access_token: string;
   token_type: string;
+  /** s until the token expires (renewed by App.scheduleRenewal) */
+  expires_in: number;
 }
 
 export type AffectedSide = "left" | "right";

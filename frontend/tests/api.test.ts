@@ -7,6 +7,8 @@ import {
   memoryTokenStore,
   NETWORK_ERROR,
   parseErrorBody,
+  renewDelayMs,
+  tokenExpiryMs,
 } from "../src/api";
 
 type Call = { url: string; init: RequestInit };
@@ -94,6 +96,54 @@ describe("buildQuery", () => {
     expect(buildQuery({ q: "a b", offset: 0, limit: 50, status: "", x: undefined, y: null })).toBe("?q=a+b&offset=0&limit=50");
     expect(buildQuery({})).toBe("");
     expect(buildQuery(undefined)).toBe("");
+  });
+});
+
+/** A JWT-shaped token (unsigned: only its payload is read here). */
+function jwtWith(payload: object): string {
+  const b64 = btoa(JSON.stringify(payload)).replace(/\+/g, "-").replace(/\//g, "_").replace(/=+$/, "");
+  return `e30.${b64}.sig`;
+}
+
+describe("token renewal", () => {
+  it("reads the expiry of a JWT", () => {
+    expect(tokenExpiryMs(jwtWith({ sub: "1", exp: 1_800_000_000 }))).toBe(1_800_000_000_000);
+    expect(tokenExpiryMs("garbage")).toBeNull();
+    expect(tokenExpiryMs(jwtWith({ sub: "1" }))).toBeNull();
+    expect(tokenExpiryMs("a.!!!.c")).toBeNull();
+  });
+
+  it("renews halfway to the expiry, never sooner than in 5 s", () => {
+    const now = 1_000_000_000_000;
+    expect(renewDelayMs(jwtWith({ exp: now / 1000 + 1800 }), now)).toBe(900_000);
+    expect(renewDelayMs(jwtWith({ exp: now / 1000 + 2 }), now)).toBe(5_000);
+    expect(renewDelayMs(jwtWith({ exp: now / 1000 - 60 }), now)).toBe(5_000);
+    expect(renewDelayMs("garbage", now)).toBeNull();
+  });
+
+  it("refresh swaps the stored token; logout signs it out on the server and forgets it", async () => {
+    const { fn, calls } = fakeFetch([
+      { status: 200, body: { access_token: "fresh", token_type: "bearer", expires_in: 1800 } },
+      { status: 204 },
+    ]);
+    const tokens = memoryTokenStore("old");
+    const api = new ApiClient({ tokens, fetch: fn });
+    await api.refresh();
+    expect(calls[0].url).toBe("/api/v1/auth/refresh");
+    expect((calls[0].init.headers as Record<string, string>)["Authorization"]).toBe("Bearer old");
+    expect(tokens.get()).toBe("fresh");
+    await api.logout();
+    expect(calls[1].url).toBe("/api/v1/auth/logout");
+    expect(calls[1].init.method).toBe("POST");
+    expect((calls[1].init.headers as Record<string, string>)["Authorization"]).toBe("Bearer fresh");
+    expect(tokens.get()).toBeNull();
+  });
+
+  it("logout forgets the token even when the server is out of reach", async () => {
+    const { fn } = fakeFetch([new TypeError("Failed to fetch")]);
+    const tokens = memoryTokenStore("tok");
+    await new ApiClient({ tokens, fetch: fn }).logout();
+    expect(tokens.get()).toBeNull();
   });
 });
 

@@ -137,16 +137,23 @@ def _empty_all_tables(engine: Engine) -> None:
         names = [n for n in inspect(conn).get_table_names() if n != "alembic_version"]
         if not names:
             return
+        # the audit log's append-only triggers (migration 0005) are held off for this one transaction only
         if conn.dialect.name == "postgresql":
             quoted = ", ".join(f'"{n}"' for n in names)
+            conn.execute(text("SET LOCAL session_replication_role = replica"))
             conn.execute(text(f"TRUNCATE {quoted} RESTART IDENTITY CASCADE"))
         else:
+            triggers = conn.execute(text("SELECT name, sql FROM sqlite_master WHERE type = 'trigger'")).all()
+            for name, _sql in triggers:
+                conn.execute(text(f'DROP TRIGGER "{name}"'))
             conn.execute(text("PRAGMA foreign_keys=OFF"))
             for name in names:
                 conn.execute(text(f'DELETE FROM "{name}"'))
             if "sqlite_sequence" in inspect(conn).get_table_names():
                 conn.execute(text("DELETE FROM sqlite_sequence"))
             conn.execute(text("PRAGMA foreign_keys=ON"))
+            for _name, sql in triggers:
+                conn.execute(text(sql))
 
 
 @pytest.fixture(params=BACKENDS)

@@ -15,7 +15,8 @@ from backend.db import Base, create_db_engine
 from backend.db.migrate import ALEMBIC_INI, alembic_config, heads, upgrade_head
 from tests.backend.conftest import BACKENDS
 
-TABLES = {"users", "patients", "sessions", "session_events", "telemetry_chunks", "audit_log"}
+TABLES = {"users", "patients", "sessions", "session_events", "telemetry_chunks", "audit_log", "mvc_calibrations",
+          "revoked_tokens", "devices"}
 
 
 def test_exactly_one_head() -> None:

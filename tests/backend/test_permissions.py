@@ -31,7 +31,11 @@ def test_every_route_answers_every_role_as_the_matrix_says(app_client):
             continue
         assert anonymous.status_code == 401, (method, path, anonymous.status_code)
         for user, role in ROLES_OF_DEMO.items():
-            response = app_client.request(method, url, headers=headers[user], **body)
+            if path == "/api/v1/auth/logout":  # it signs the token out: use one of its own
+                headers[user], signed_out = auth_headers(app_client, user), headers[user]
+                response = app_client.request(method, url, headers=signed_out, **body)
+            else:
+                response = app_client.request(method, url, headers=headers[user], **body)
             if isinstance(allowed, tuple) and role not in allowed:
                 assert response.status_code == 403, (method, path, role, response.status_code)
                 assert response.json()["detail"] == f"Your role ({role}) may not do this"

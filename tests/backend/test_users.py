@@ -18,7 +18,8 @@ def test_admin_lists_and_creates_users(app_client: TestClient, auth_headers, db_
     r = app_client.post("/api/v1/users", json=body, headers=admin)
     assert r.status_code == 201
     created = r.json()
-    assert set(created) == {"id", "username", "full_name", "role", "is_active", "created_at"}
+    assert set(created) == {"id", "username", "full_name", "role", "is_active", "created_at",
+                            "locked_until"}
     assert auth_headers(app_client, "nurse1", "long-enough-pw")
     row = db_session.scalars(select(AuditLog).where(AuditLog.action == "user.create", AuditLog.user_id.is_not(None))).one()
     assert row.user_id == demo_clinic.users["admin"] and "password" not in str(row.after)
