@@ -1,4 +1,5 @@
-"""The demo clinic: three accounts (admin, clinician, therapist) sharing one password, and two patients.
+"""The demo clinic: three accounts (admin, clinician, therapist) sharing one password, two patients and the
+three simulated devices ``make run`` starts, registered.
 
 ``python -m backend.seed`` migrates the configured database, seeds it if it has no users, and prints the
 sign-in details. The app does the same at start-up when ``REHAB_DEMO_CLINIC`` is on (the default).
@@ -13,6 +14,8 @@ from pathlib import Path
 
 from sqlalchemy.orm import Session
 
+from backend.devices.schemas import DeviceRegister
+from backend.devices.service import get_registered, register
 from backend.patients.schemas import PatientCreate
 from backend.patients.service import create_patient, get_by_code
 from backend.settings import Settings
@@ -52,6 +55,15 @@ DEMO_PATIENTS: tuple[PatientCreate, ...] = (
     ),
 )
 
+DEMO_DEVICES: tuple[DeviceRegister, ...] = (
+    DeviceRegister(device_id="pvsed-1", kind="pvsed", name="Elbow exoskeleton (simulated)", location="Gym, bay 1",
+                   serial_number="SIM-PVSED-1", notes="The simulator `make run` starts; pneumatic variable stiffness."),
+    DeviceRegister(device_id="end-effector-1", kind="end_effector", name="Planar end-effector robot (simulated)",
+                   location="Gym, bay 2", serial_number="SIM-EE-1", notes="The simulator `make run` starts."),
+    DeviceRegister(device_id="cable-arm-1", kind="cable_arm", name="Cable-driven arm (simulated)",
+                   location="Gym, bay 3", serial_number="SIM-CABLE-1", notes="The simulator `make run` starts."),
+)
+
 DEMO_PASSWORD_FILE = "demo-password.txt"
 
 
@@ -67,7 +79,10 @@ def seed_demo(db: Session, password: str) -> bool:
     for patient in DEMO_PATIENTS:
         if get_by_code(db, patient.code) is None:
             create_patient(db, patient, None, commit=False)
-    db.commit()  # accounts, patients and their audit rows together
+    for device in DEMO_DEVICES:
+        if get_registered(db, device.device_id) is None:
+            register(db, device, None, commit=False)
+    db.commit()  # accounts, patients, devices and their audit rows together
     return True
 
 

@@ -208,8 +208,8 @@ def kill_runtime(stack: Stack, probe: BusProbe, device_id: str = "pvsed-1") -> d
                                       "the device's protective stop")
         finally:
             probe.watch_states(None)
-        session = wait_for(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "faulted"
-                           and s, 10, "the session to fault")
+        session = wait_for(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"]
+                           == "interrupted" and s, 10, "the session to be marked interrupted")
         spool_batches, spool_samples = _spool_rows(stack, device_id, session_id)
         wait_for(lambda: _device(client, device_id)["runtime_online"], 20, "the restarted runtime")
         status = probe.runtime_status(device_id)
@@ -230,6 +230,7 @@ def kill_runtime(stack: Stack, probe: BusProbe, device_id: str = "pvsed-1") -> d
     return {
         "protective_stop_after_kill": _check(arrived - killed_at, 20 / rate + 0.010, "s"),
         "stop_reason": state.reason,
+        "session_status": session["status"],
         "recorded_samples": session["sample_count"],
         "spooled_samples": spool_samples,
         "recorded_equals_spool": seqs == list(range(spool_batches)) and session["sample_count"] == spool_samples,

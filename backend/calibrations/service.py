@@ -13,12 +13,13 @@ from backend.bus.bridge import BusBridge
 from backend.db.base import utcnow
 from backend.db.models import MvcCalibration, Patient, User
 from backend.calibrations.store import bus_id
-from backend.sessions.service import SessionError, ask_runtime
+from backend.sessions.service import SessionError, ask_runtime, refuse_retired
 from devices.protocol import RuntimeRequest
 
 
 async def start(db: Session, bridge: BusBridge, user: User, patient: Patient, device_id: str,
                 duration_s: float, timeout: float) -> MvcCalibration:
+    refuse_retired(db, device_id)
     entry = bridge.devices.get(device_id)
     if entry is None or not entry.online:
         raise SessionError(409, f"Device {device_id} is not online; switch it on (or start its simulator) and "

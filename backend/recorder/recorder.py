@@ -6,7 +6,10 @@ batches into chunks of about a second (``CHUNK_BATCHES``) and inserts them. Chun
 Gaps are filled from the runtime's spool (telemetry and events): when a session ends, when a batch
 arrives whose seq jumps past the last one seen (a backend restarted mid-session, or a bus outage), and at
 start-up for every session the database still calls live (``submit_reconcile``): a session the runtime no
-longer runs is then closed with the end its spool recorded, or faulted with the reason.
+longer runs is then closed with the end its spool recorded, or marked interrupted with the reason.
+
+``interrupted`` is the status of a session whose runtime died under it (its process, or the bus): the data
+recorded so far is kept, and if the runtime's spool later tells how the session ended, that end replaces it.
 """
 
 from __future__ import annotations
@@ -59,7 +62,7 @@ class Recorder:
         self.runtime_status = runtime_status  # device id -> its runtime's status, None when it does not answer
         self.last_seen: dict[int, int] = {}  # newest batch seq seen live per session (gap detection)
         self._catching_up = False
-        self.on_session_ended = on_session_ended  # (bus session id, "stopped" | "faulted")
+        self.on_session_ended = on_session_ended  # (bus session id, "stopped" | "faulted" | "interrupted")
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.pending: dict[int, _Pending] = {}
         self.dropped_unknown_session = 0
@@ -226,7 +229,7 @@ class Recorder:
                                 kind=event.kind, message=event.message, data=dict(event.data)))
             if event.kind in STATUS_KINDS and session.status in LIVE:
                 session.status = STATUS_KINDS[event.kind]
-            if end_state and session.status not in ("stopped", "faulted"):
+            if end_state and session.status not in ("stopped", "faulted"):  # the spool's end replaces "interrupted"
                 session.status = end_state
                 session.stopped_at = utcnow()
                 if end_state == "faulted":
@@ -245,18 +248,18 @@ class Recorder:
                 pending = self.pending.get(session.id)
                 if pending and pending.batches:
                     self._write(session.id, pending)
-                session.status, session.stopped_at = "faulted", utcnow()
+                session.status, session.stopped_at = "interrupted", utcnow()
                 session.fault_reason = (f"the control runtime of device {device_id} left the bus (its process "
                                         f"stopped, or the bus went down); the device went into its protective "
-                                        f"stop. The session's events hold what the runtime recorded")
+                                        f"stop. The data recorded until then is kept")
             db.commit()
             ended = [str(s.id) for s in live]
         for bus_id in ended:
             self._summarise(int(bus_id))
         for bus_id in ended:
-            log.warning("session %s faulted: runtime of %s lost", bus_id, device_id)
+            log.warning("session %s interrupted: runtime of %s lost", bus_id, device_id)
             if self.on_session_ended:
-                self.on_session_ended(bus_id, "faulted")
+                self.on_session_ended(bus_id, "interrupted")
 
     def _catch_up(self, pk: int, upto: int | None) -> bool:
         """Fetch from the runtime's spool the batches below ``upto`` (every one when None) and the events
@@ -339,14 +342,14 @@ class Recorder:
                     db.commit()
                     continue
                 now = "is not on the bus" if status is None else f"is {status.state}"
-                session.status, session.stopped_at = "faulted", utcnow()
+                session.status, session.stopped_at = "interrupted", utcnow()
                 session.fault_reason = (f"the session ended while the backend was away (the runtime of {device_id} "
                                         f"{now}); its recorded data is kept")
                 db.commit()
-            log.warning("session %s faulted at reconciliation", pk)
+            log.warning("session %s interrupted (found at reconciliation)", pk)
             self._summarise(pk)
             if self.on_session_ended:
-                self.on_session_ended(str(pk), "faulted")
+                self.on_session_ended(str(pk), "interrupted")
 
 
 def _stored_seqs(db: Session, pk: int) -> set[int]:

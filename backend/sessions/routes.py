@@ -19,6 +19,7 @@ from backend.sessions.schemas import (
     EventPublic,
     ModeChange,
     SessionCreate,
+    SessionFilter,
     SessionList,
     SessionPublic,
     Telemetry,
@@ -53,10 +54,9 @@ async def create_session(body: SessionCreate, request: Request, db: DbSession, u
 
 
 @router.get("", response_model=SessionList)
-def list_sessions(db: DbSession, _user: CurrentUser, patient_id: int | None = None, status: str | None = None,
-                  offset: Annotated[int, Query(ge=0)] = 0,
-                  limit: Annotated[int, Query(ge=1, le=500)] = 50) -> SessionList:
-    rows, total = service.list_sessions(db, patient_id, status, offset, limit)
+def list_sessions(db: DbSession, _user: CurrentUser, query: Annotated[SessionFilter, Query()]) -> SessionList:
+    """Newest first, filtered by patient, device, controller, status and the time the session was created."""
+    rows, total = service.list_sessions(db, query)
     return SessionList(items=[service.public(s) for s in rows], total=total)
 
 

@@ -5,7 +5,11 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+
+from backend.db.models import SESSION_STATUSES
+
+SessionStatus = Literal[SESSION_STATUSES]  # type: ignore[valid-type]
 
 
 class SessionCreate(BaseModel):
@@ -16,6 +20,21 @@ class SessionCreate(BaseModel):
     supervision: Literal["local", "remote"] = Field(
         "remote", description="local: a therapist is at the device; remote: steered from the dashboard only "
                               "(the session pauses when the backend is gone for 5 s; docs/safety.md)")
+
+
+class SessionFilter(BaseModel):
+    """The session list's query: filters (each one left out matches every session) and the page."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    patient_id: int | None = Field(None, ge=1)
+    device_id: str | None = Field(None, max_length=64)
+    controller: str | None = Field(None, max_length=64)
+    status: list[SessionStatus] = Field(default_factory=list, description="one or more (repeat the parameter)")
+    created_from: AwareDatetime | None = Field(None, description="created at or after (ISO 8601 with zone)")
+    created_to: AwareDatetime | None = Field(None, description="created before (ISO 8601 with zone)")
+    offset: int = Field(0, ge=0)
+    limit: int = Field(50, ge=1, le=500)
 
 
 class ModeChange(BaseModel):
@@ -31,7 +50,7 @@ class SessionPublic(BaseModel):
     device_id: str
     controller: str
     params: dict[str, Any]
-    status: str
+    status: SessionStatus
     supervision: str
     created_at: datetime
     started_at: datetime | None

@@ -18,8 +18,9 @@ from backend.calibrations.store import latest_mvc
 from backend.bus import BusBridge, RuntimeUnavailable
 from backend.db.base import utcnow
 from backend.db.models import Patient, TherapySession, User
+from backend.devices.service import get_registered
 from backend.patients.service import get_patient_or_404
-from backend.sessions.schemas import SessionCreate, SessionPublic
+from backend.sessions.schemas import SessionCreate, SessionFilter, SessionPublic
 from controllers.registry import REGISTRY, ParameterError
 from devices.protocol import RuntimeReply, RuntimeRequest
 
@@ -72,6 +73,13 @@ def validate_params(controller: str, params: dict[str, Any]) -> None:
         raise SessionError(422, [{"loc": loc, "type": "value_error", "msg": str(exc)}]) from None
 
 
+def refuse_retired(db: Session, device_id: str) -> None:
+    device = get_registered(db, device_id)
+    if device is not None and device.retired:
+        raise SessionError(409, f"Device {device_id} is retired from service; pick another device, or ask an "
+                                f"administrator to bring it back")
+
+
 def _refusal(reply: RuntimeReply) -> SessionError:
     status = _STATUS_OF_CODE.get(reply.code, 409)
     if status == 422:
@@ -89,6 +97,7 @@ async def ask_runtime(bridge: BusBridge, device_id: str, request: RuntimeRequest
 async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate, timeout: float) -> TherapySession:
     patient = get_patient_or_404(db, body.patient_id)
     validate_params(body.controller, body.params)
+    refuse_retired(db, body.device_id)
     entry = bridge.devices.get(body.device_id)
     if entry is None:
         raise SessionError(404, f"Device {body.device_id} is not known: no device node with that id has joined "
@@ -148,15 +157,22 @@ async def stop(db: Session, bridge: BusBridge, user: User, session: TherapySessi
     return session
 
 
-def list_sessions(db: Session, patient_id: int | None, status: str | None, offset: int,
-                  limit: int) -> tuple[list[TherapySession], int]:
+def list_sessions(db: Session, filters: SessionFilter) -> tuple[list[TherapySession], int]:
     query = select(TherapySession)
-    if patient_id is not None:
-        query = query.where(TherapySession.patient_id == patient_id)
-    if status:
-        query = query.where(TherapySession.status == status)
+    if filters.patient_id is not None:
+        query = query.where(TherapySession.patient_id == filters.patient_id)
+    if filters.device_id is not None:
+        query = query.where(TherapySession.device_id == filters.device_id)
+    if filters.controller is not None:
+        query = query.where(TherapySession.controller == filters.controller)
+    if filters.status:
+        query = query.where(TherapySession.status.in_(filters.status))
+    if filters.created_from is not None:
+        query = query.where(TherapySession.created_at >= filters.created_from)
+    if filters.created_to is not None:
+        query = query.where(TherapySession.created_at < filters.created_to)
     total = db.scalar(select(func.count()).select_from(query.subquery())) or 0
-    rows = db.scalars(query.order_by(TherapySession.id.desc()).offset(offset).limit(limit)).all()
+    rows = db.scalars(query.order_by(TherapySession.id.desc()).offset(filters.offset).limit(filters.limit)).all()
     return list(rows), total
 
 

@@ -10,7 +10,8 @@ import re
 
 PREFIX = "rehab/v1"
 
-_ID = re.compile(r"^[A-Za-z0-9_\-.]{1,64}$")
+ID_PATTERN = r"^[A-Za-z0-9_\-.]{1,64}$"  # device and session ids (one key chunk); REST schemas use it too
+_ID = re.compile(ID_PATTERN)
 
 
 def check_id(identifier: str) -> str:

@@ -52,10 +52,18 @@ export interface Page<T> {
 export interface Device {
   device_id: string;
   kind: string;
+  /** In the clinic's register (name, location, serial number), or only seen on the bus. */
+  registered: boolean;
+  name: string;
+  location: string;
+  serial_number: string;
+  notes: string;
+  /** Kept on record, but cannot start sessions. */
+  retired: boolean;
   online: boolean;
   status: string;
   info: Record<string, unknown> | null;
-  /** Not in the original contract; sent by the backend: is a control runtime serving this device? */
+  /** Is a control runtime serving this device? */
   runtime_online?: boolean;
 }
 
@@ -111,8 +119,9 @@ export interface ControllerInfo {
   columns?: Array<{ name: string; unit: string; description?: string }>;
 }
 
-/** "starting", "running" and "paused" are live; "stopped" and "faulted" are final. */
-export type SessionStatus = "starting" | "running" | "paused" | "stopped" | "faulted";
+/** "starting", "running" and "paused" are live; "stopped", "faulted" and "interrupted" (the runtime died under
+ * the session; its data is kept) are final. */
+export type SessionStatus = "starting" | "running" | "paused" | "stopped" | "faulted" | "interrupted";
 export const LIVE_STATUSES: readonly string[] = ["starting", "running", "paused"];
 
 export interface Session {

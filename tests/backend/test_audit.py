@@ -34,7 +34,7 @@ def test_admin_reads_the_audit_log_newest_first(app_client: TestClient, auth_hea
     r = app_client.get("/api/v1/audit", headers=admin)
     assert r.status_code == 200
     body = r.json()
-    assert body["total"] == 6  # 3 users + 2 patients seeded, 1 update
+    assert body["total"] == 9  # 3 users + 2 patients + 3 devices seeded, 1 update
     newest = body["items"][0]
     assert (newest["action"], newest["entity"], newest["entity_id"]) == ("patient.update", "patient", str(pid))
     assert newest["user_id"] == demo_clinic.users["admin"] and newest["after"] == {"notes": "changed"}
@@ -66,7 +66,7 @@ def test_audit_filters_by_action_prefix_and_time(app_client: TestClient, auth_he
     earlier = (now - timedelta(hours=1)).isoformat()
     assert app_client.get("/api/v1/audit", params={"since": later}, headers=admin).json()["total"] == 0
     assert app_client.get("/api/v1/audit", params={"since": earlier, "until": later},
-                          headers=admin).json()["total"] == 5
+                          headers=admin).json()["total"] == 8
     r = app_client.get("/api/v1/audit", params={"since": "2026-01-01T00:00:00"}, headers=admin)
     assert r.status_code == 422 and r.json()["detail"] == "since: Input should have timezone info"
 

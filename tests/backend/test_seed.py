@@ -6,12 +6,14 @@ from pathlib import Path
 from sqlalchemy import func, select
 
 from backend.db import AuditLog, Patient, User
+from backend.db.models import Device
 from backend.seed import demo_banner, ensure_demo_password, seed_demo
 from backend.settings import Settings
 
 
-def _counts(db) -> tuple[int, int, int]:
-    return tuple(db.scalar(select(func.count()).select_from(m)) for m in (User, Patient, AuditLog))  # type: ignore[return-value]
+def _counts(db) -> tuple[int, int, int, int]:
+    return tuple(db.scalar(select(func.count()).select_from(m))  # type: ignore[return-value]
+                 for m in (User, Patient, Device, AuditLog))
 
 
 def test_seed_is_idempotent(db_session) -> None:
@@ -25,7 +27,7 @@ def test_seed_is_idempotent(db_session) -> None:
         assert 1.4 < p.height_m < 2.0 and 40 < p.mass_kg < 120 and 0.35 < p.forearm_length_m < 0.55
         assert p.rom_min_rad is not None and p.rom_max_rad is not None and p.rom_min_rad < p.rom_max_rad
     before = _counts(db_session)
-    assert before == (3, 2, 5)  # every seeded record is in the audit log
+    assert before == (3, 2, 3, 8)  # every seeded record is in the audit log
     assert seed_demo(db_session, "second-password") is False
     assert _counts(db_session) == before
 

@@ -39,6 +39,7 @@ def test_a_killed_runtime_leaves_the_device_stopped_and_the_record_whole(platfor
     result = faults.kill_runtime(*platform)
     _within(result, "protective_stop_after_kill")
     assert "watchdog" in result["stop_reason"]
+    assert result["session_status"] == "interrupted", result
     assert result["recorded_equals_spool"], result
     assert result["restarted_runtime_state"] == "idle"
     assert result["start_refused_until_reset"] and result["rearmed_session_started"]

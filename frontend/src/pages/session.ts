@@ -581,7 +581,13 @@ async function renderReview(
           { class: "msg msg-error", role: "alert" },
           `This session ended with a fault${session.fault_reason ? `: ${session.fault_reason}` : severe?.message ? `: ${severe.message}` : ""}. Check the device and the patient before starting a new session.`,
         )
-      : null;
+      : session.status === "interrupted"
+        ? h(
+            "div",
+            { class: "msg msg-error", role: "alert", testid: "interrupted-banner" },
+            `This session was interrupted${session.fault_reason ? `: ${session.fault_reason}` : ""}. Everything recorded until then is kept below. Check the device, then reset it from the new-session page before starting again.`,
+          )
+        : null;
 
   const chartsBox = h("div", null);
   const modeSummary = h("dl", { class: "facts mode-shares", testid: "mode-shares" });

@@ -177,7 +177,9 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       h("option", { value: "" }, online.length ? "— choose a device —" : "— no device online —"),
       devices.map((d) => {
         const state = !d.online ? "offline" : d.runtime_online === false ? `${d.status}, no control runtime` : d.status;
-        const o = h("option", { value: d.device_id }, `${d.device_id} (${d.kind}) — ${state}`);
+        const label = d.name ? `${d.name}, ${d.device_id}` : `${d.device_id} (${d.kind}, not registered)`;
+        const where = d.location ? ` · ${d.location}` : "";
+        const o = h("option", { value: d.device_id }, `${label}${where} — ${state}`);
         o.disabled = !d.online;
         return o;
       }),

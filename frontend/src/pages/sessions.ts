@@ -4,7 +4,7 @@ import { h, messageBox, setChildren } from "../dom";
 import { pager, SESSION_HEADERS_WITH_PATIENT, sessionRows, table } from "../ui";
 
 const LIMIT = 50;
-const STATUSES = ["", "starting", "running", "paused", "stopped", "faulted"];
+const STATUSES = ["", "starting", "running", "paused", "stopped", "faulted", "interrupted"];
 
 export async function sessionsPage(root: HTMLElement, ctx: PageContext): Promise<void> {
   ctx.setTitle("Sessions");

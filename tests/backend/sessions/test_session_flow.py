@@ -135,6 +135,20 @@ def test_clear_errors_for_unknown_patient_device_and_bad_parameter(stack: Stack)
             s["status"] != "starting" for s in client.get("/api/v1/sessions").json()["items"])
         wrong = client.post("/api/v1/auth/login", data={"username": "therapist", "password": "wrong"})
         assert wrong.status_code == 401 and wrong.json()["detail"] == "Incorrect username or password"
+    with stack.client("admin") as admin:  # a retired device stays on the bus but starts nothing
+        device = next(d for d in admin.get("/api/v1/devices").json() if d["device_id"] == "pvsed-1")
+        assert device["registered"] and device["online"] and device["name"] == "Elbow exoskeleton (simulated)"
+        assert admin.patch("/api/v1/devices/pvsed-1", json={"retired": True}).json()["retired"] is True
+        try:
+            response = admin.post("/api/v1/sessions", json=body)
+            assert response.status_code == 403  # admins manage devices; sessions are the clinicians' and therapists'
+            with stack.client("therapist") as client:
+                response = client.post("/api/v1/sessions", json=body)
+                assert response.status_code == 409
+                assert response.json()["detail"] == ("Device pvsed-1 is retired from service; pick another device, "
+                                                     "or ask an administrator to bring it back")
+        finally:
+            assert admin.patch("/api/v1/devices/pvsed-1", json={"retired": False}).json()["retired"] is False
 
 
 def test_killing_the_runtime_leaves_the_device_in_protective_stop_and_the_data_intact(stack: Stack):
@@ -149,8 +163,8 @@ def test_killing_the_runtime_leaves_the_device_in_protective_stop_and_the_data_i
                                      if d["device_id"] == "pvsed-1" and d["status"] == "protective_stop"), None),
                        5, "the protective stop")
         assert device["online"]
-        session = _wait(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "faulted"
-                        and s, 5, "the session to fault")
+        session = _wait(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "interrupted"
+                        and s, 5, "the session to be marked interrupted")
         assert "protective stop" in session["fault_reason"]
         telemetry = client.get(f"/api/v1/sessions/{session_id}/telemetry", params={"max_points": 200_000}).json()
         assert len(telemetry["t"]) == session["sample_count"] > 500
