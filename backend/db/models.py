@@ -137,6 +137,7 @@ class TherapySession(Base):
     status: Mapped[str] = mapped_column(String(16), default="starting")  # one of SESSION_STATUSES
     # local: a therapist at the device; remote: the dashboard only (the backend-loss policy, docs/safety.md)
     supervision: Mapped[str] = mapped_column(String(8), default="remote", server_default="remote")
+    task: Mapped[str] = mapped_column(Text, default="", server_default="")  # what the patient is asked to do
     created_by_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="RESTRICT"))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     started_at: Mapped[datetime | None]

@@ -162,7 +162,8 @@ def export_csv(session_id: int, request: Request, db: DbSession, _user: CurrentU
     session = _get(db, session_id)
     controller = session.controller
     metadata = {"session": session.id, "patient": session.patient.code, "device": session.device_id,
-                "status": session.status, "supervision": session.supervision, "params": session.params,
+                "status": session.status, "supervision": session.supervision, "task": session.task,
+                "params": session.params,
                 "started_at": session.started_at.isoformat() if session.started_at else "",
                 "stopped_at": session.stopped_at.isoformat() if session.stopped_at else ""}
     sessionmaker = request.app.state.sessionmaker

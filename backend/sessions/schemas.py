@@ -17,6 +17,9 @@ class SessionCreate(BaseModel):
     device_id: str = Field(min_length=1, max_length=64)
     controller: str = Field(min_length=1, max_length=64)
     params: dict[str, Any] = Field(default_factory=dict)
+    task: str = Field("", max_length=500, description="what the patient is asked to do, in the clinic's words "
+                                                     "(e.g. \"elbow flexion-extension with the healthy arm leading, "
+                                                     "20 repetitions\")")
     supervision: Literal["local", "remote"] = Field(
         "remote", description="local: a therapist is at the device; remote: steered from the dashboard only "
                               "(the session pauses when the backend is gone for 5 s; docs/safety.md)")
@@ -52,6 +55,7 @@ class SessionPublic(BaseModel):
     params: dict[str, Any]
     status: SessionStatus
     supervision: str
+    task: str
     created_at: datetime
     started_at: datetime | None
     stopped_at: datetime | None

@@ -41,7 +41,7 @@ def public(session: TherapySession) -> SessionPublic:
     return SessionPublic(
         id=session.id, patient_id=session.patient_id, patient_code=session.patient.code,
         device_id=session.device_id, controller=session.controller, params=session.params, status=session.status,
-        supervision=session.supervision,
+        supervision=session.supervision, task=session.task,
         created_at=session.created_at, started_at=session.started_at, stopped_at=session.stopped_at,
         sample_count=session.sample_count, fault_reason=session.fault_reason,
     )
@@ -114,7 +114,7 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
         raise SessionError(409, f"Device {body.device_id} is busy with session {busy.id}; stop it first")
     session = TherapySession(patient_id=patient.id, device_id=body.device_id, controller=body.controller,
                              params=body.params, status="starting", supervision=body.supervision,
-                             created_by_id=user.id)
+                             task=body.task, created_by_id=user.id)
     db.add(session)
     db.commit()
     profile = patient_profile(patient)
@@ -134,7 +134,7 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
     session.status, session.started_at = "running", utcnow()
     record(db, user, "session.start", "session", session.id, None,
            {"patient_id": patient.id, "device_id": body.device_id, "controller": body.controller,
-            "params": body.params, "supervision": body.supervision})
+            "params": body.params, "supervision": body.supervision, "task": body.task})
     db.commit()
     return session
 

@@ -134,6 +134,7 @@ export interface Session {
   status: SessionStatus | string;
   /** "local": a therapist at the device; "remote": the dashboard only (pauses if the server is gone). */
   supervision?: "remote" | "local";
+  task?: string;
   started_at: string | null;
   stopped_at: string | null;
   sample_count: number;
@@ -149,6 +150,8 @@ export interface SessionCreate {
   params: Record<string, unknown>;
   /** "remote" (default): the session pauses when the server is gone 5 s; "local": a therapist is at the device. */
   supervision?: "remote" | "local";
+  /** What the patient is asked to do (free text, ≤ 500 characters). */
+  task?: string;
 }
 
 export interface Telemetry {

@@ -1,4 +1,5 @@
-"""sign-in lockout and sign-out, the registered-device table, the audit log's client address and its guard
+"""sign-in lockout and sign-out, the registered-device table, a session's task, the audit log's client
+address and its guard
 
 Revision ID: 0005
 Revises: 0003
@@ -78,6 +79,8 @@ def upgrade() -> None:
         sa.PrimaryKeyConstraint("id", name=op.f("pk_devices")),
         sa.UniqueConstraint("device_id", name=op.f("uq_devices_device_id")),
     )
+    with op.batch_alter_table("sessions") as batch:
+        batch.add_column(sa.Column("task", sa.Text(), nullable=False, server_default=""))
     with op.batch_alter_table("audit_log") as batch:
         batch.add_column(sa.Column("client_address", sa.String(length=64), nullable=True))
     if op.get_bind().dialect.name == "postgresql":
@@ -95,6 +98,8 @@ def downgrade() -> None:
             op.execute(statement)
     with op.batch_alter_table("audit_log") as batch:
         batch.drop_column("client_address")
+    with op.batch_alter_table("sessions") as batch:
+        batch.drop_column("task")
     op.drop_table("devices")
     op.drop_index(op.f("ix_revoked_tokens_expires_at"), table_name="revoked_tokens")
     op.drop_table("revoked_tokens")

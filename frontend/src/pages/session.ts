@@ -74,6 +74,7 @@ function sessionHeading(s: Session, ctl: ControllerInfo | null, statusEl: HTMLEl
       " · ",
       h("span", { testid: "session-supervision" }, supervisionText(s.supervision)),
     ),
+    s.task ? h("p", { class: "session-task", testid: "session-task" }, "Task: ", s.task) : null,
   );
 }
 
@@ -614,6 +615,7 @@ async function renderReview(
               ["Device", session.device_id],
               ["Controller", ctl?.title ? `${ctl.title} (${session.controller})` : session.controller],
               ["Supervision", supervisionText(session.supervision)],
+              ["Task", session.task || "—"],
               ["Started", formatDateTime(session.started_at ?? session.created_at)],
               ["Stopped", formatDateTime(session.stopped_at)],
               ["Duration", formatDuration(sessionDurationSeconds(session.started_at ?? session.created_at, session.stopped_at))],

@@ -84,6 +84,10 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   const selectedSupervision = (): "remote" | "local" =>
     (supervisionBox.querySelector("input:checked") as HTMLInputElement | null)?.value === "local" ? "local" : "remote";
 
+  const taskInput = h("textarea", { id: "ns-task", rows: 2, maxlength: 500, testid: "new-session-task",
+    placeholder: "e.g. elbow flexion-extension with the healthy arm leading, 20 repetitions" });
+  const taskField = field("Task", taskInput, { hint: "What the patient is asked to do; kept with the session's record." });
+
   const paramsBox = h("fieldset", { class: "params", testid: "params-form" }, h("legend", null, "Parameters"));
   const startBtn = h("button", { type: "submit", class: "btn btn-primary btn-large", testid: "start-session" }, "Start session");
   const startMsg = messageBox("start-session-error");
@@ -110,6 +114,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     ),
     h("section", { class: "ns-step", "aria-label": "Controller" }, controllerField.wrap, controllerDesc, controllerMsg.el),
     supervisionBox,
+    h("section", { class: "ns-step", "aria-label": "Task" }, taskField.wrap),
     paramsBox,
     startMsg.el,
     h("div", { class: "actions" }, startBtn),
@@ -504,6 +509,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     try {
       const s = await api.createSession({
         patient_id: pid, device_id: dev!.device_id, controller: ctl!.name, params, supervision: selectedSupervision(),
+        task: taskInput.value.trim(),
       });
       ctx.app.navigate(`/sessions/${s.id}`);
     } catch (e) {

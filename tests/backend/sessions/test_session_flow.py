@@ -169,7 +169,8 @@ def test_killing_the_runtime_leaves_the_device_in_protective_stop_and_the_data_i
         telemetry = client.get(f"/api/v1/sessions/{session_id}/telemetry", params={"max_points": 200_000}).json()
         assert len(telemetry["t"]) == session["sample_count"] > 500
         # the launcher restarts the runtime; it comes up idle and the device needs an explicit reset
-        _wait(lambda: all(d["runtime_online"] for d in client.get("/api/v1/devices").json()), 15, "the restart")
+        _wait(lambda: all(d["runtime_online"] for d in client.get("/api/v1/devices").json()
+                          if d["device_id"] in stack.devices), 15, "the restart")
         refused = client.post("/api/v1/sessions", json={"patient_id": session["patient_id"], "device_id": "pvsed-1",
                                                         "controller": "tpi", "params": {}})
         assert refused.status_code == 409 and "reset it before starting" in refused.json()["detail"]
