@@ -36,10 +36,12 @@ async def signed_in(websocket: WebSocket, db: Session, token: str) -> bool:
     return True
 
 
-async def relay(websocket: WebSocket, hub, bus_id: str, first: dict[str, Any]) -> None:
-    """Accept ``websocket``, send ``first``, then every hub message of ``bus_id`` until the browser leaves."""
+async def relay(websocket: WebSocket, hub, bus_id: str, first: dict[str, Any],
+                max_rate_hz: float | None = None) -> None:
+    """Accept ``websocket``, send ``first``, then every hub message of ``bus_id`` until the browser leaves
+    (telemetry decimated to ``max_rate_hz`` samples per second when given)."""
     await websocket.accept()
-    queue = hub.subscribe(bus_id)
+    queue = hub.subscribe(bus_id, max_rate_hz)
     try:
         await websocket.send_json(first)
 

@@ -199,8 +199,14 @@ def get_viewer(session_id: int, request: Request, db: DbSession, user: CurrentUs
 
 
 @router.websocket("/{session_id}/live")
-async def live(websocket: WebSocket, session_id: int, token: str = "") -> None:
-    """Telemetry batches, events and status of one session as JSON text messages (see docs/bus-protocol.md)."""
+async def live(websocket: WebSocket, session_id: int, token: str = "", max_rate_hz: float | None = None) -> None:
+    """Telemetry batches, events and status of one session as JSON text messages (see docs/bus-protocol.md).
+
+    ``max_rate_hz`` (1 … 10,000): telemetry min/max-decimated to that many samples per second (for plots
+    on a slow link; peaks are kept); without it every sample is sent."""
+    if max_rate_hz is not None and not 1 <= max_rate_hz <= 10_000:
+        await websocket.close(code=4422, reason=f"max_rate_hz must be between 1 and 10000, not {max_rate_hz:g}")
+        return
     with websocket.app.state.sessionmaker() as db:
         if not await signed_in(websocket, db, token):
             return
@@ -209,4 +215,5 @@ async def live(websocket: WebSocket, session_id: int, token: str = "") -> None:
             await websocket.close(code=4404, reason=f"Session {session_id} not found")
             return
         current = session.status
-    await relay(websocket, websocket.app.state.live, str(session_id), {"type": "status", "status": current})
+    await relay(websocket, websocket.app.state.live, str(session_id), {"type": "status", "status": current},
+                max_rate_hz)

@@ -71,6 +71,21 @@ def minmax_decimate(t: np.ndarray, series: dict[str, np.ndarray],
     return t_out, out, True
 
 
+def decimate_to_rate(t: list[float], series: dict[str, list[float]],
+                     max_rate_hz: float) -> tuple[list[float], dict[str, list[float | None]]]:
+    """One live batch reduced to at most ``max_rate_hz`` samples per second (min/max pairs, as
+    ``minmax_decimate``; at least the pair of one bucket). A batch already slower is returned as it came."""
+    n = len(t)
+    if n < 3:
+        return as_json_lists(np.asarray(t, float), {k: np.asarray(v, float) for k, v in series.items()})
+    duration = (t[-1] - t[0]) * n / (n - 1)  # the batch's n sample periods
+    max_points = max(2, 2 * math.floor(max_rate_hz * duration / 2))
+    times = np.asarray(t, float)
+    arrays = {name: np.asarray(values, float) for name, values in series.items()}
+    times, arrays, _ = minmax_decimate(times, arrays, max_points)
+    return as_json_lists(times, arrays)
+
+
 def as_json_lists(t: np.ndarray, series: dict[str, np.ndarray]) -> tuple[list[float], dict[str, list[float | None]]]:
     def clean(values: np.ndarray) -> list[float | None]:
         return [None if not math.isfinite(v) else v for v in values.astype(float).tolist()]
