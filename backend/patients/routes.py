@@ -6,6 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, status
 
+from backend.audit import record
 from backend.deps import ClinicianUser, CurrentUser, DbSession
 from backend.patients import service
 from backend.patients.schemas import PatientCreate, PatientOut, PatientPage, PatientUpdate
@@ -40,8 +41,12 @@ def create_patient(body: PatientCreate, db: DbSession, user: ClinicianUser) -> P
 
 
 @router.get("/{patient_id}", response_model=PatientOut, responses=_NOT_FOUND)
-def get_patient(patient_id: int, db: DbSession, _user: CurrentUser) -> PatientOut:
-    return PatientOut.model_validate(service.get_patient_or_404(db, patient_id))
+def get_patient(patient_id: int, db: DbSession, user: CurrentUser) -> PatientOut:
+    """One patient's record; who opened it is audited (``patient.view``)."""
+    patient = service.get_patient_or_404(db, patient_id)
+    record(db, user, "patient.view", "patient", patient.id, None, None)
+    db.commit()
+    return PatientOut.model_validate(patient)
 
 
 @router.patch("/{patient_id}", response_model=PatientOut, responses={**_NOT_FOUND, 409: {"description": "Code taken"}})

@@ -11,6 +11,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
+from backend.audit import record
 from backend.db.models import SessionEvent, TherapySession, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, bus_of, require_roles
 from backend.live.tasks import relay, signed_in
@@ -156,10 +157,12 @@ def get_summary(session_id: int, db: DbSession, _user: CurrentUser) -> dict[str,
 
 @router.get("/{session_id}/export.csv", response_class=StreamingResponse,
             responses={200: {"content": {"text/csv": {}}, "description": "The canonical recording (docs/recording-format.md)"}})
-def export_csv(session_id: int, request: Request, db: DbSession, _user: CurrentUser) -> StreamingResponse:
+def export_csv(session_id: int, request: Request, db: DbSession, user: CurrentUser) -> StreamingResponse:
     """Every recorded sample in the canonical recording columns, streamed chunk by chunk (a long session is
-    never held in memory whole)."""
+    never held in memory whole). Who exported it is audited (``session.export``)."""
     session = _get(db, session_id)
+    record(db, user, "session.export", "session", session.id, None, {"format": "csv"})
+    db.commit()
     controller = session.controller
     metadata = {"session": session.id, "patient": session.patient.code, "device": session.device_id,
                 "status": session.status, "supervision": session.supervision, "task": session.task,

@@ -100,3 +100,25 @@ def test_postgresql_refuses_to_truncate_the_audit_log(db_session) -> None:
     with pytest.raises(DatabaseError, match=r"append-only.*TRUNCATE refused"):
         db_session.execute(text("TRUNCATE audit_log"))
     db_session.rollback()
+
+
+def test_who_opened_a_patient_record_or_exported_a_session_is_audited(app_client: TestClient, auth_headers,
+                                                                       db_session, demo_clinic) -> None:
+    from backend.db.models import TherapySession
+
+    pid = demo_clinic.patients["P-0001"]
+    session = TherapySession(patient_id=pid, device_id="pvsed-1", controller="tpi", status="stopped",
+                             created_by_id=demo_clinic.users["therapist"])
+    db_session.add(session)
+    db_session.commit()
+    therapist = auth_headers(app_client, "therapist")
+    assert app_client.get(f"/api/v1/patients/{pid}", headers=therapist).status_code == 200
+    r = app_client.get(f"/api/v1/sessions/{session.id}/export.csv", headers=therapist)
+    assert r.status_code == 200 and r.text.startswith("#")
+    admin = auth_headers(app_client, "admin")
+    rows = app_client.get("/api/v1/audit", params={"user_id": demo_clinic.users["therapist"]},
+                          headers=admin).json()["items"]
+    assert [(e["action"], e["entity_id"], e["after"], e["client_address"]) for e in rows] == [
+        ("session.export", str(session.id), {"format": "csv"}, "testclient"),
+        ("patient.view", str(pid), None, "testclient"),
+    ]
