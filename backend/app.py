@@ -20,6 +20,7 @@ from fastapi import APIRouter, FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel, Field
 from sqlalchemy import text
 from sqlalchemy.exc import IntegrityError, OperationalError, SQLAlchemyError
 
@@ -77,6 +78,37 @@ def default_lifespan_hooks() -> list[LifespanHook]:
 # --- errors ---------------------------------------------------------------------------------------------
 
 _LOCATIONS = {"body", "query", "path", "header", "cookie"}
+
+
+class FieldError(BaseModel):
+    field: str = Field(description='The field, dotted (e.g. "params.R_a"); empty for the request as a whole')
+    message: str
+    type: str = Field(description="The kind of error, e.g. missing, string_too_long, int_parsing")
+
+
+class ValidationErrorBody(BaseModel):
+    """What every 422 answers: one readable line, and the problems field by field."""
+
+    detail: str = Field(description='Every problem in one line ("mass_kg: Input should be …")')
+    errors: list[FieldError] = Field(default_factory=list, description="Per field; absent when a service refused "
+                                                                       "the values together")
+
+
+def _document_validation_errors(app: FastAPI) -> None:
+    """The OpenAPI document's 422 is FastAPI's default shape (``detail`` a list); answer it with ours instead."""
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schemas = generate().setdefault("components", {}).setdefault("schemas", {})
+            if "HTTPValidationError" in schemas:
+                body = ValidationErrorBody.model_json_schema(ref_template="#/components/schemas/{model}")
+                schemas.update(body.pop("$defs"))
+                schemas["HTTPValidationError"] = body
+                schemas.pop("ValidationError", None)  # FastAPI's item of ``detail``, referenced by nothing else now
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 def _field(loc: Sequence[Any]) -> str:
@@ -179,6 +211,7 @@ def create_app(settings: Settings | None = None, *, lifespan_hooks: Sequence[Lif
         )
 
     app.add_exception_handler(RequestValidationError, _validation_error)
+    _document_validation_errors(app)
     app.add_exception_handler(OperationalError, _database_unavailable)
     app.add_exception_handler(IntegrityError, _integrity_error)
     app.add_exception_handler(Exception, _internal_error)

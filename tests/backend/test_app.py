@@ -84,6 +84,24 @@ def test_openapi_and_docs_live_under_api_v1(tmp_path: Path) -> None:
         assert client.get("/api/v1/nope").status_code == 404
 
 
+def test_openapi_documents_the_422_that_validation_errors_answer(tmp_path: Path) -> None:
+    """The document's 422 is this app's shape (``detail`` a string, ``errors`` per field), not FastAPI's default."""
+    with _client(tmp_path) as client:
+        spec = client.get("/api/v1/openapi.json").json()
+        answered = client.post("/api/v1/auth/login", data={"username": "admin"})
+    schemas = spec["components"]["schemas"]
+    assert "ValidationError" not in schemas
+    body = schemas["HTTPValidationError"]
+    assert (body["required"], body["properties"]["detail"]["type"]) == (["detail"], "string")
+    assert body["properties"]["errors"]["items"] == {"$ref": "#/components/schemas/FieldError"}
+    assert schemas["FieldError"]["required"] == ["field", "message", "type"]
+    login = spec["paths"]["/api/v1/auth/login"]["post"]["responses"]["422"]
+    assert login["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/HTTPValidationError"}
+    assert answered.status_code == 422
+    assert answered.json() == {"detail": "password: Field required",
+                               "errors": [{"field": "password", "message": "Field required", "type": "missing"}]}
+
+
 def test_cors_only_for_configured_origins(tmp_path: Path) -> None:
     with _client(tmp_path, cors_origins=["http://localhost:5173"]) as client:
         ok = client.get("/api/v1/health", headers={"Origin": "http://localhost:5173"})
