@@ -9,6 +9,7 @@ from fastapi import APIRouter, Query
 from backend.audit import service
 from backend.audit.schemas import AuditEntry, AuditPage
 from backend.deps import AdminUser, DbSession
+from backend.limits import Offset, RowId
 
 router = APIRouter(prefix="/audit", tags=["audit"])
 
@@ -19,9 +20,9 @@ def list_audit(
     _admin: AdminUser,
     entity: str | None = None,
     entity_id: str | None = None,
-    user_id: int | None = None,
+    user_id: RowId | None = None,
     action: str | None = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
 ) -> AuditPage:
     rows, total = service.list_entries(

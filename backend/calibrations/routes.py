@@ -16,6 +16,7 @@ from backend.calibrations import service
 from backend.calibrations.schemas import CalibrationCreate, CalibrationOut
 from backend.db.models import MvcCalibration, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, bus_of, require_roles
+from backend.limits import RowId
 from backend.patients.service import get_patient_or_404
 from backend.sessions.service import SessionError
 
@@ -26,7 +27,7 @@ Calibrator = Annotated[User, Depends(require_roles("clinician", "therapist"))]
 @router.post("", response_model=CalibrationOut, status_code=status.HTTP_202_ACCEPTED,
              responses={404: {"description": "Patient not found"}, 409: {"description": "Device not ready"},
                         504: {"description": "The runtime did not answer"}})
-async def start_calibration(patient_id: int, body: CalibrationCreate, request: Request, db: DbSession,
+async def start_calibration(patient_id: RowId, body: CalibrationCreate, request: Request, db: DbSession,
                             user: Calibrator, settings: SettingsDep) -> CalibrationOut:
     patient = get_patient_or_404(db, patient_id)
     try:
@@ -38,7 +39,7 @@ async def start_calibration(patient_id: int, body: CalibrationCreate, request: R
 
 
 @router.get("", response_model=list[CalibrationOut])
-def list_calibrations(patient_id: int, db: DbSession, _user: CurrentUser) -> list[CalibrationOut]:
+def list_calibrations(patient_id: RowId, db: DbSession, _user: CurrentUser) -> list[CalibrationOut]:
     get_patient_or_404(db, patient_id)
     rows = db.scalars(select(MvcCalibration).where(MvcCalibration.patient_id == patient_id)
                       .order_by(MvcCalibration.id.desc()))
@@ -46,7 +47,7 @@ def list_calibrations(patient_id: int, db: DbSession, _user: CurrentUser) -> lis
 
 
 @router.get("/{calibration_id}", response_model=CalibrationOut, responses={404: {"description": "Not found"}})
-def get_calibration(patient_id: int, calibration_id: int, db: DbSession, _user: CurrentUser) -> CalibrationOut:
+def get_calibration(patient_id: RowId, calibration_id: RowId, db: DbSession, _user: CurrentUser) -> CalibrationOut:
     calibration = db.get(MvcCalibration, calibration_id)
     if calibration is None or calibration.patient_id != patient_id:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"Calibration {calibration_id} of patient {patient_id} "
@@ -55,7 +56,7 @@ def get_calibration(patient_id: int, calibration_id: int, db: DbSession, _user: 
 
 
 @router.websocket("/{calibration_id}/live")
-async def live(websocket: WebSocket, patient_id: int, calibration_id: int, token: str = "") -> None:
+async def live(websocket: WebSocket, patient_id: RowId, calibration_id: RowId, token: str = "") -> None:
     """The trial's live sEMG envelopes (``telemetry`` messages, columns ``mvc_envelope_<channel>``, mV) and
     its events, as the session live socket sends them."""
     with websocket.app.state.sessionmaker() as db:

@@ -7,6 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, status
 
 from backend.deps import ClinicianUser, CurrentUser, DbSession
+from backend.limits import Offset, RowId
 from backend.patients import service
 from backend.patients.schemas import PatientCreate, PatientOut, PatientPage, PatientUpdate
 
@@ -20,7 +21,7 @@ def list_patients(
     db: DbSession,
     _user: CurrentUser,
     q: Annotated[str, Query(max_length=200, description="Part of the code or the name")] = "",
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
     include_archived: bool = False,
 ) -> PatientPage:
@@ -40,12 +41,12 @@ def create_patient(body: PatientCreate, db: DbSession, user: ClinicianUser) -> P
 
 
 @router.get("/{patient_id}", response_model=PatientOut, responses=_NOT_FOUND)
-def get_patient(patient_id: int, db: DbSession, _user: CurrentUser) -> PatientOut:
+def get_patient(patient_id: RowId, db: DbSession, _user: CurrentUser) -> PatientOut:
     return PatientOut.model_validate(service.get_patient_or_404(db, patient_id))
 
 
 @router.patch("/{patient_id}", response_model=PatientOut, responses={**_NOT_FOUND, 409: {"description": "Code taken"}})
-def update_patient(patient_id: int, body: PatientUpdate, db: DbSession, user: ClinicianUser) -> PatientOut:
+def update_patient(patient_id: RowId, body: PatientUpdate, db: DbSession, user: ClinicianUser) -> PatientOut:
     patient = service.get_patient_or_404(db, patient_id)
     try:
         patient = service.update_patient(db, patient, body, user)

@@ -13,6 +13,7 @@ from sqlalchemy import select
 
 from backend.db.models import SessionEvent, TherapySession, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, bus_of, require_roles
+from backend.limits import Offset, RowId
 from backend.live.tasks import relay, signed_in
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
@@ -53,8 +54,8 @@ async def create_session(body: SessionCreate, request: Request, db: DbSession, u
 
 
 @router.get("", response_model=SessionList)
-def list_sessions(db: DbSession, _user: CurrentUser, patient_id: int | None = None, status: str | None = None,
-                  offset: Annotated[int, Query(ge=0)] = 0,
+def list_sessions(db: DbSession, _user: CurrentUser, patient_id: RowId | None = None, status: str | None = None,
+                  offset: Offset = 0,
                   limit: Annotated[int, Query(ge=1, le=500)] = 50) -> SessionList:
     rows, total = service.list_sessions(db, patient_id, status, offset, limit)
     return SessionList(items=[service.public(s) for s in rows], total=total)
@@ -68,12 +69,12 @@ def _get(db, session_id: int) -> TherapySession:
 
 
 @router.get("/{session_id}", response_model=SessionPublic)
-def get_session(session_id: int, db: DbSession, _user: CurrentUser) -> SessionPublic:
+def get_session(session_id: RowId, db: DbSession, _user: CurrentUser) -> SessionPublic:
     return service.public(_get(db, session_id))
 
 
 @router.post("/{session_id}/stop", response_model=SessionPublic)
-async def stop_session(session_id: int, request: Request, db: DbSession, user: SessionRunner,
+async def stop_session(session_id: RowId, request: Request, db: DbSession, user: SessionRunner,
                        settings: SettingsDep) -> SessionPublic:
     session = _get(db, session_id)
     try:
@@ -94,21 +95,21 @@ async def _control(session_id: int, request: Request, db, user: User, settings, 
 
 
 @router.post("/{session_id}/pause", response_model=SessionPublic)
-async def pause_session(session_id: int, request: Request, db: DbSession, user: SessionRunner,
+async def pause_session(session_id: RowId, request: Request, db: DbSession, user: SessionRunner,
                         settings: SettingsDep) -> SessionPublic:
     return await _control(session_id, request, db, user, settings,
                           RuntimeRequest(op="pause", session_id=str(session_id), reason=f"paused by {user.username}"))
 
 
 @router.post("/{session_id}/resume", response_model=SessionPublic)
-async def resume_session(session_id: int, request: Request, db: DbSession, user: SessionRunner,
+async def resume_session(session_id: RowId, request: Request, db: DbSession, user: SessionRunner,
                          settings: SettingsDep) -> SessionPublic:
     return await _control(session_id, request, db, user, settings,
                           RuntimeRequest(op="resume", session_id=str(session_id)))
 
 
 @router.put("/{session_id}/mode", response_model=SessionPublic)
-async def set_mode(session_id: int, body: ModeChange, request: Request, db: DbSession, user: SessionRunner,
+async def set_mode(session_id: RowId, body: ModeChange, request: Request, db: DbSession, user: SessionRunner,
                    settings: SettingsDep) -> SessionPublic:
     """Force an assistance mode, or give it back to the law with ``auto``; stiffness is ramped, never stepped."""
     return await _control(session_id, request, db, user, settings,
@@ -116,7 +117,7 @@ async def set_mode(session_id: int, body: ModeChange, request: Request, db: DbSe
 
 
 @router.patch("/{session_id}/params", response_model=SessionPublic)
-async def change_params(session_id: int, body: dict[str, Any], request: Request, db: DbSession,
+async def change_params(session_id: RowId, body: dict[str, Any], request: Request, db: DbSession,
                         user: SessionRunner, settings: SettingsDep) -> SessionPublic:
     """Change parameters of the running law (validated here against the schema and again by the runtime)."""
     return await _control(session_id, request, db, user, settings,
@@ -124,7 +125,7 @@ async def change_params(session_id: int, body: dict[str, Any], request: Request,
 
 
 @router.post("/{session_id}/estop", response_model=SessionPublic)
-async def estop(session_id: int, request: Request, db: DbSession, user: CurrentUser,
+async def estop(session_id: RowId, request: Request, db: DbSession, user: CurrentUser,
                 settings: SettingsDep) -> SessionPublic:
     """E-stop: anyone signed in may press it; the runtime latches the device's stop before anything else."""
     return await _control(session_id, request, db, user, settings,
@@ -132,7 +133,7 @@ async def estop(session_id: int, request: Request, db: DbSession, user: CurrentU
 
 
 @router.get("/{session_id}/telemetry", response_model=Telemetry)
-def get_telemetry(session_id: int, db: DbSession, _user: CurrentUser, start: float | None = None,
+def get_telemetry(session_id: RowId, db: DbSession, _user: CurrentUser, start: float | None = None,
                   end: float | None = None,
                   max_points: Annotated[int, Query(ge=2, le=200_000)] = 5000) -> Telemetry:
     _get(db, session_id)
@@ -144,7 +145,7 @@ def get_telemetry(session_id: int, db: DbSession, _user: CurrentUser, start: flo
 
 @router.get("/{session_id}/summary", response_model=dict[str, Any],
             responses={409: {"description": "The session has not ended yet"}})
-def get_summary(session_id: int, db: DbSession, _user: CurrentUser) -> dict[str, Any]:
+def get_summary(session_id: RowId, db: DbSession, _user: CurrentUser) -> dict[str, Any]:
     """The session's numbers, computed when it ends (the TPI paper's Table I per session; keys and units:
     ``controllers.simulate.summary``)."""
     session = _get(db, session_id)
@@ -156,7 +157,7 @@ def get_summary(session_id: int, db: DbSession, _user: CurrentUser) -> dict[str,
 
 @router.get("/{session_id}/export.csv", response_class=StreamingResponse,
             responses={200: {"content": {"text/csv": {}}, "description": "The canonical recording (docs/recording-format.md)"}})
-def export_csv(session_id: int, request: Request, db: DbSession, _user: CurrentUser) -> StreamingResponse:
+def export_csv(session_id: RowId, request: Request, db: DbSession, _user: CurrentUser) -> StreamingResponse:
     """Every recorded sample in the canonical recording columns, streamed chunk by chunk (a long session is
     never held in memory whole)."""
     session = _get(db, session_id)
@@ -184,21 +185,21 @@ def export_csv(session_id: int, request: Request, db: DbSession, _user: CurrentU
 
 
 @router.get("/{session_id}/events", response_model=list[EventPublic])
-def get_events(session_id: int, db: DbSession, _user: CurrentUser) -> list[EventPublic]:
+def get_events(session_id: RowId, db: DbSession, _user: CurrentUser) -> list[EventPublic]:
     _get(db, session_id)
     rows = db.scalars(select(SessionEvent).where(SessionEvent.session_id == session_id).order_by(SessionEvent.seq))
     return [EventPublic.model_validate(row) for row in rows]
 
 
 @router.get("/{session_id}/viewer", response_model=ViewerLink)
-def get_viewer(session_id: int, request: Request, db: DbSession, user: CurrentUser,
+def get_viewer(session_id: RowId, request: Request, db: DbSession, user: CurrentUser,
                settings: SettingsDep) -> ViewerLink:
     _get(db, session_id)
     return ViewerLink(url=viewer_url(request, create_ticket(settings.secret_key, user.id, session_id)))
 
 
 @router.websocket("/{session_id}/live")
-async def live(websocket: WebSocket, session_id: int, token: str = "") -> None:
+async def live(websocket: WebSocket, session_id: RowId, token: str = "") -> None:
     """Telemetry batches, events and status of one session as JSON text messages (see docs/bus-protocol.md)."""
     with websocket.app.state.sessionmaker() as db:
         if not await signed_in(websocket, db, token):

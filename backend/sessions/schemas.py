@@ -7,9 +7,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.limits import RowId
+
 
 class SessionCreate(BaseModel):
-    patient_id: int
+    patient_id: RowId
     device_id: str = Field(min_length=1, max_length=64)
     controller: str = Field(min_length=1, max_length=64)
     params: dict[str, Any] = Field(default_factory=dict)

@@ -7,6 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, status
 
 from backend.deps import AdminUser, DbSession
+from backend.limits import Offset, RowId
 from backend.users import service
 from backend.users.schemas import UserCreate, UserOut, UserPage, UserUpdate
 
@@ -17,7 +18,7 @@ router = APIRouter(prefix="/users", tags=["users"])
 def list_users(
     db: DbSession,
     _admin: AdminUser,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 100,
 ) -> UserPage:
     rows, total = service.list_users(db, offset=offset, limit=limit)
@@ -36,7 +37,7 @@ def create_user(body: UserCreate, db: DbSession, admin: AdminUser) -> UserOut:
 
 
 @router.get("/{user_id}", response_model=UserOut)
-def get_user(user_id: int, db: DbSession, _admin: AdminUser) -> UserOut:
+def get_user(user_id: RowId, db: DbSession, _admin: AdminUser) -> UserOut:
     user = service.get_user(db, user_id)
     if user is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"User {user_id} not found")
@@ -44,7 +45,7 @@ def get_user(user_id: int, db: DbSession, _admin: AdminUser) -> UserOut:
 
 
 @router.patch("/{user_id}", response_model=UserOut)
-def update_user(user_id: int, body: UserUpdate, db: DbSession, admin: AdminUser) -> UserOut:
+def update_user(user_id: RowId, body: UserUpdate, db: DbSession, admin: AdminUser) -> UserOut:
     user = service.get_user(db, user_id)
     if user is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"User {user_id} not found")

@@ -37,3 +37,12 @@ def test_admin_reads_the_audit_log_newest_first(app_client: TestClient, auth_hea
     assert [e["action"] for e in r.json()["items"]] == ["patient.update", "patient.create"]
     r = app_client.get("/api/v1/audit", headers=auth_headers(app_client, "clinician"))
     assert (r.status_code, r.json()) == (403, {"detail": "Your role (clinician) may not do this"})
+
+
+def test_filters_past_what_the_database_holds_are_422(app_client: TestClient, auth_headers) -> None:
+    admin = auth_headers(app_client, "admin")
+    r = app_client.get("/api/v1/audit", params={"user_id": 2**31}, headers=admin)
+    assert (r.status_code, r.json()["detail"]) == (422, "user_id: Input should be less than or equal to 2147483647")
+    r = app_client.get("/api/v1/audit", params={"offset": 2**63}, headers=admin)
+    assert (r.status_code, r.json()["detail"]) == (422, "offset: Input should be less than or equal to "
+                                                        "9223372036854775807")

@@ -187,3 +187,20 @@ def test_patch_errors(app_client: TestClient, clinician, demo_clinic) -> None:
     assert r.json() == {"detail": "rom_min_rad (2.5) must be less than rom_max_rad (2.27)"}
     r = app_client.patch(f"/api/v1/patients/{pid}", json={"code": "P-0001"}, headers=clinician)  # its own code
     assert r.status_code == 200
+
+
+def test_ids_and_offsets_past_what_the_database_holds_are_422(app_client: TestClient, clinician) -> None:
+    """Ids are 32-bit INTEGER columns on PostgreSQL and OFFSET a 64-bit integer: past them, 422 (not a 500)."""
+    assert app_client.get("/api/v1/patients/2147483647", headers=clinician).status_code == 404
+    for method, url in [("get", "/api/v1/patients/2147483648"), ("patch", "/api/v1/patients/2147483648"),
+                        ("get", "/api/v1/patients/2147483648/calibrations"),
+                        ("get", "/api/v1/patients/1/calibrations/2147483648")]:
+        r = app_client.request(method, url, json={"notes": "x"} if method == "patch" else None, headers=clinician)
+        assert r.status_code == 422, (method, url)
+        name = "calibration_id" if url.endswith("calibrations/2147483648") else "patient_id"
+        assert r.json()["detail"] == f"{name}: Input should be less than or equal to 2147483647"
+    r = app_client.get("/api/v1/patients", params={"offset": 2**63 - 1}, headers=clinician)
+    assert (r.status_code, r.json()["items"]) == (200, [])
+    r = app_client.get("/api/v1/patients", params={"offset": 2**63}, headers=clinician)
+    assert (r.status_code, r.json()["detail"]) == (422, "offset: Input should be less than or equal to "
+                                                        "9223372036854775807")

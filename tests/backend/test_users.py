@@ -58,3 +58,14 @@ def test_admin_cannot_lock_themselves_out(app_client: TestClient, auth_headers, 
         r = app_client.patch(f"/api/v1/users/{aid}", json=change, headers=admin)
         assert r.status_code == 409
         assert r.json() == {"detail": "You cannot disable your own account or remove your own admin role"}
+
+
+def test_ids_and_offsets_past_what_the_database_holds_are_422(app_client: TestClient, auth_headers) -> None:
+    admin = auth_headers(app_client, "admin")
+    for method in ("get", "patch"):
+        r = app_client.request(method, "/api/v1/users/2147483648", json={"full_name": "x"}, headers=admin)
+        assert (r.status_code, r.json()["detail"]) == (422, "user_id: Input should be less than or equal to "
+                                                            "2147483647")
+    r = app_client.get("/api/v1/users", params={"offset": 2**63}, headers=admin)
+    assert (r.status_code, r.json()["detail"]) == (422, "offset: Input should be less than or equal to "
+                                                        "9223372036854775807")
