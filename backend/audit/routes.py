@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query
 from backend.audit import service
 from backend.audit.schemas import AuditEntry, AuditPage
 from backend.deps import AdminUser, DbSession
-from backend.limits import Offset, RowId
+from backend.limits import Offset, RowId, Text
 
 router = APIRouter(prefix="/audit", tags=["audit"])
 
@@ -18,10 +18,10 @@ router = APIRouter(prefix="/audit", tags=["audit"])
 def list_audit(
     db: DbSession,
     _admin: AdminUser,
-    entity: str | None = None,
-    entity_id: str | None = None,
+    entity: Text | None = None,
+    entity_id: Text | None = None,
     user_id: RowId | None = None,
-    action: str | None = None,
+    action: Text | None = None,
     offset: Offset = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
 ) -> AuditPage:

@@ -5,12 +5,14 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.security import OAuth2PasswordRequestForm
 
 from backend.auth.schemas import Token
 from backend.auth.security import create_access_token
 from backend.auth.service import AuthError, authenticate
 from backend.deps import CurrentUser, DbSession
+from backend.limits import NUL_REFUSED
 from backend.users.schemas import UserPublic
 
 router = APIRouter(prefix="/auth", tags=["auth"])
@@ -22,6 +24,8 @@ router = APIRouter(prefix="/auth", tags=["auth"])
     responses={401: {"description": "Incorrect username or password"}, 403: {"description": "Account disabled"}},
 )
 def login(request: Request, db: DbSession, form: Annotated[OAuth2PasswordRequestForm, Depends()]) -> Token:
+    if "\x00" in form.username:  # no username holds one, and PostgreSQL cannot even compare text with it
+        raise RequestValidationError([{"loc": ("body", "username"), "type": "value_error", "msg": NUL_REFUSED}])
     try:
         user = authenticate(db, form.username, form.password)
     except AuthError as exc:

@@ -6,9 +6,11 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.limits import Text
+
 
 class CalibrationCreate(BaseModel):
-    device_id: str = Field(min_length=1, max_length=64)
+    device_id: Text = Field(min_length=1, max_length=64)
     duration_s: float = Field(5.0, gt=0.0, le=60.0, description="Length of the maximum-contraction trial, s")
 
 

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, status
 
 from backend.deps import ClinicianUser, CurrentUser, DbSession
-from backend.limits import Offset, RowId
+from backend.limits import NulFree, Offset, RowId
 from backend.patients import service
 from backend.patients.schemas import PatientCreate, PatientOut, PatientPage, PatientUpdate
 
@@ -20,7 +20,7 @@ _NOT_FOUND = {404: {"description": "Patient not found"}}
 def list_patients(
     db: DbSession,
     _user: CurrentUser,
-    q: Annotated[str, Query(max_length=200, description="Part of the code or the name")] = "",
+    q: Annotated[str, Query(max_length=200, description="Part of the code or the name"), NulFree] = "",
     offset: Offset = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
     include_archived: bool = False,

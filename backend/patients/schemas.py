@@ -8,17 +8,19 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, model_validator
 
+from backend.limits import NulFree
+
 Side = Literal["left", "right"]
 Code = Annotated[
     str, StringConstraints(strip_whitespace=True, min_length=1, max_length=32, pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 ]
-Name = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1, max_length=200)]
+Name = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1, max_length=200), NulFree]
 BirthYear = Annotated[int, Field(ge=1900, le=2100)]
 Height = Annotated[float, Field(ge=0.5, le=2.5, description="Body height, m")]
 Mass = Annotated[float, Field(ge=10, le=300, description="Body mass, kg")]
 Forearm = Annotated[float, Field(ge=0.2, le=0.7, description="Forearm-and-hand length (elbow to fingertip), m")]
 Angle = Annotated[float, Field(ge=-math.pi, le=math.pi, description="Joint angle, rad")]
-Notes = Annotated[str, Field(max_length=10_000)]
+Notes = Annotated[str, Field(max_length=10_000), NulFree]
 
 
 def check_rom(rom_min: float | None, rom_max: float | None) -> None:

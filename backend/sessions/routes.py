@@ -13,7 +13,7 @@ from sqlalchemy import select
 
 from backend.db.models import SessionEvent, TherapySession, User
 from backend.deps import CurrentUser, DbSession, SettingsDep, bus_of, require_roles
-from backend.limits import Offset, RowId
+from backend.limits import Offset, RowId, Text
 from backend.live.tasks import relay, signed_in
 from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
@@ -54,7 +54,7 @@ async def create_session(body: SessionCreate, request: Request, db: DbSession, u
 
 
 @router.get("", response_model=SessionList)
-def list_sessions(db: DbSession, _user: CurrentUser, patient_id: RowId | None = None, status: str | None = None,
+def list_sessions(db: DbSession, _user: CurrentUser, patient_id: RowId | None = None, status: Text | None = None,
                   offset: Offset = 0,
                   limit: Annotated[int, Query(ge=1, le=500)] = 50) -> SessionList:
     rows, total = service.list_sessions(db, patient_id, status, offset, limit)

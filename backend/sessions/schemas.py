@@ -7,13 +7,13 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.limits import RowId
+from backend.limits import RowId, Text
 
 
 class SessionCreate(BaseModel):
     patient_id: RowId
-    device_id: str = Field(min_length=1, max_length=64)
-    controller: str = Field(min_length=1, max_length=64)
+    device_id: Text = Field(min_length=1, max_length=64)
+    controller: Text = Field(min_length=1, max_length=64)
     params: dict[str, Any] = Field(default_factory=dict)
     supervision: Literal["local", "remote"] = Field(
         "remote", description="local: a therapist is at the device; remote: steered from the dashboard only "

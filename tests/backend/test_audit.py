@@ -46,3 +46,10 @@ def test_filters_past_what_the_database_holds_are_422(app_client: TestClient, au
     r = app_client.get("/api/v1/audit", params={"offset": 2**63}, headers=admin)
     assert (r.status_code, r.json()["detail"]) == (422, "offset: Input should be less than or equal to "
                                                         "9223372036854775807")
+
+
+def test_filters_with_a_nul_character_are_422(app_client: TestClient, auth_headers) -> None:
+    admin = auth_headers(app_client, "admin")
+    for name in ("entity", "entity_id", "action"):
+        r = app_client.get("/api/v1/audit", params={name: "a\x00b"}, headers=admin)
+        assert (r.status_code, r.json()["detail"]) == (422, f"{name}: must not contain the NUL character (\\u0000)")

@@ -136,3 +136,12 @@ def test_passwords_are_stored_hashed(db_session, demo_clinic) -> None:
     hashes = db_session.scalars(select(User.password_hash)).all()
     assert all(h.startswith("$argon2id$") and DEMO_PASSWORD not in h for h in hashes)
     assert len(set(hashes)) == 3  # salted separately
+
+
+def test_a_username_with_a_nul_character_is_422(app_client: TestClient) -> None:
+    """No username holds NUL, and PostgreSQL cannot compare text with one: 422, not a database error."""
+    r = app_client.post("/api/v1/auth/login", data={"username": "admin\x00", "password": DEMO_PASSWORD})
+    assert r.status_code == 422
+    assert r.json() == {"detail": "username: must not contain the NUL character (\\u0000)",
+                        "errors": [{"field": "username", "message": "must not contain the NUL character (\\u0000)",
+                                    "type": "value_error"}]}

@@ -204,3 +204,20 @@ def test_ids_and_offsets_past_what_the_database_holds_are_422(app_client: TestCl
     r = app_client.get("/api/v1/patients", params={"offset": 2**63}, headers=clinician)
     assert (r.status_code, r.json()["detail"]) == (422, "offset: Input should be less than or equal to "
                                                         "9223372036854775807")
+
+
+NUL = "must not contain the NUL character (\\u0000)"  # PostgreSQL cannot store or compare text holding one
+
+
+def test_text_with_a_nul_character_is_422(app_client: TestClient, clinician, auth_headers, demo_clinic) -> None:
+    pid = demo_clinic.patients["P-0001"]
+    for field in ("full_name", "notes"):
+        r = app_client.post("/api/v1/patients", json=new_patient(**{field: "a\x00b"}), headers=clinician)
+        assert (r.status_code, r.json()["detail"]) == (422, f"{field}: {NUL}")
+        r = app_client.patch(f"/api/v1/patients/{pid}", json={field: "a\x00b"}, headers=clinician)
+        assert (r.status_code, r.json()["detail"]) == (422, f"{field}: {NUL}")
+    r = app_client.get("/api/v1/patients", params={"q": "a\x00b"}, headers=clinician)
+    assert (r.status_code, r.json()["detail"]) == (422, f"q: {NUL}")
+    r = app_client.post(f"/api/v1/patients/{pid}/calibrations", json={"device_id": "a\x00b"},
+                        headers=auth_headers(app_client, "therapist"))
+    assert (r.status_code, r.json()["detail"]) == (422, f"device_id: {NUL}")

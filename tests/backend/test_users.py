@@ -69,3 +69,14 @@ def test_ids_and_offsets_past_what_the_database_holds_are_422(app_client: TestCl
     r = app_client.get("/api/v1/users", params={"offset": 2**63}, headers=admin)
     assert (r.status_code, r.json()["detail"]) == (422, "offset: Input should be less than or equal to "
                                                         "9223372036854775807")
+
+
+def test_a_name_with_a_nul_character_is_422(app_client: TestClient, auth_headers, demo_clinic) -> None:
+    """PostgreSQL cannot store text holding NUL: it is refused with a 422 that says so."""
+    admin = auth_headers(app_client, "admin")
+    body = {"username": "nurse2", "full_name": "a\x00b", "role": "therapist", "password": "long-enough-pw"}
+    r = app_client.post("/api/v1/users", json=body, headers=admin)
+    assert (r.status_code, r.json()["detail"]) == (422, "full_name: must not contain the NUL character (\\u0000)")
+    r = app_client.patch(f"/api/v1/users/{demo_clinic.users['therapist']}", json={"full_name": "a\x00b"},
+                         headers=admin)
+    assert (r.status_code, r.json()["detail"]) == (422, "full_name: must not contain the NUL character (\\u0000)")

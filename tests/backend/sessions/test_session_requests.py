@@ -22,3 +22,14 @@ def test_session_ids_past_what_the_database_holds_are_422(app_client: TestClient
     body = {"patient_id": 2**31, "device_id": "pvsed-1", "controller": "tpi"}
     r = app_client.post("/api/v1/sessions", json=body, headers=therapist)
     assert (r.status_code, r.json()["detail"]) == (422, "patient_id: Input should be less than or equal to 2147483647")
+
+
+def test_text_with_a_nul_character_is_422(app_client: TestClient, auth_headers) -> None:
+    """PostgreSQL cannot store or compare text holding NUL: refused with a 422 that says so."""
+    therapist = auth_headers(app_client, "therapist")
+    r = app_client.get("/api/v1/sessions", params={"status": "running\x00"}, headers=therapist)
+    assert (r.status_code, r.json()["detail"]) == (422, "status: must not contain the NUL character (\\u0000)")
+    for field in ("device_id", "controller"):
+        body = {"patient_id": 1, "device_id": "pvsed-1", "controller": "tpi", field: "a\x00b"}
+        r = app_client.post("/api/v1/sessions", json=body, headers=therapist)
+        assert (r.status_code, r.json()["detail"]) == (422, f"{field}: must not contain the NUL character (\\u0000)")
