@@ -10,6 +10,7 @@ from pydantic import AwareDatetime
 from backend.audit import service
 from backend.audit.schemas import AuditEntry, AuditPage
 from backend.deps import AdminUser, DbSession
+from backend.limits import Offset, RowId, Text
 
 router = APIRouter(prefix="/audit", tags=["audit"])
 
@@ -18,14 +19,14 @@ router = APIRouter(prefix="/audit", tags=["audit"])
 def list_audit(
     db: DbSession,
     _admin: AdminUser,
-    entity: str | None = None,
-    entity_id: str | None = None,
-    user_id: int | None = None,
-    action: Annotated[str | None, Query(max_length=64, description='e.g. "session.set_mode", or "session." for '
-                                                                    'every session action')] = None,
+    entity: Text | None = None,
+    entity_id: Text | None = None,
+    user_id: RowId | None = None,
+    action: Annotated[Text | None, Query(max_length=64, description='e.g. "session.set_mode", or "session." for '
+                                                                     'every session action')] = None,
     since: Annotated[AwareDatetime | None, Query(description="from this time (inclusive; ISO 8601 with zone)")] = None,
     until: Annotated[AwareDatetime | None, Query(description="before this time (exclusive)")] = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Offset = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
 ) -> AuditPage:
     rows, total = service.list_entries(

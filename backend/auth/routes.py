@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
+from fastapi.exceptions import RequestValidationError
 from fastapi.security import OAuth2PasswordRequestForm
 
 from backend.auth.schemas import Token
@@ -12,6 +13,7 @@ from backend.auth.security import create_access_token
 from backend.auth.service import AuthError, InvalidCredentials, TooManyFailures, address_throttled, authenticate, revoke
 from backend.auth.throttle import LoginThrottle
 from backend.deps import CurrentUser, DbSession, oauth2_scheme
+from backend.limits import NUL_REFUSED
 from backend.users.schemas import UserPublic
 
 router = APIRouter(prefix="/auth", tags=["auth"])
@@ -39,6 +41,8 @@ def _http_error(exc: AuthError) -> HTTPException:
                429: {"description": "Account locked, or too many failed sign-ins from this address"}},
 )
 def login(request: Request, db: DbSession, form: Annotated[OAuth2PasswordRequestForm, Depends()]) -> Token:
+    if "\x00" in form.username:  # no username holds one, and PostgreSQL cannot even compare text with it
+        raise RequestValidationError([{"loc": ("body", "username"), "type": "value_error", "msg": NUL_REFUSED}])
     throttle: LoginThrottle = request.app.state.login_throttle
     address = request.client.host if request.client else "unknown"
     wait_s = throttle.blocked(address)

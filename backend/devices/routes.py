@@ -7,7 +7,7 @@ from __future__ import annotations
 import asyncio
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, HTTPException, Request, status
+from fastapi import APIRouter, Depends, HTTPException, Path, Request, status
 
 from backend.audit.service import record
 from backend.bus import RuntimeUnavailable
@@ -15,9 +15,11 @@ from backend.db.models import User
 from backend.deps import AdminUser, CurrentUser, DbSession, bus_of, require_roles
 from backend.devices import service
 from backend.devices.schemas import DevicePublic, DeviceRegister, DeviceUpdate
+from backend.limits import Text
 from devices.protocol import RuntimeRequest
 
 router = APIRouter(prefix="/devices", tags=["devices"])
+DevicePath = Annotated[Text, Path(max_length=64)]
 DeviceOperator = Annotated[User, Depends(require_roles("admin", "clinician", "therapist"))]
 
 
@@ -55,7 +57,7 @@ def register_device(body: DeviceRegister, request: Request, db: DbSession, admin
 
 
 @router.get("/{device_id}", response_model=DevicePublic, responses={404: {"description": "Unknown device"}})
-async def get_device(device_id: str, request: Request, db: DbSession, _user: CurrentUser) -> DevicePublic:
+async def get_device(device_id: DevicePath, request: Request, db: DbSession, _user: CurrentUser) -> DevicePublic:
     entry = _bus_devices(request).get(device_id)
     device = service.get_registered(db, device_id)
     if entry is None and device is None:
@@ -68,7 +70,7 @@ async def get_device(device_id: str, request: Request, db: DbSession, _user: Cur
 
 @router.patch("/{device_id}", response_model=DevicePublic,
               responses={404: {"description": "Not registered"}})
-def update_device(device_id: str, body: DeviceUpdate, request: Request, db: DbSession,
+def update_device(device_id: DevicePath, body: DeviceUpdate, request: Request, db: DbSession,
                   admin: AdminUser) -> DevicePublic:
     """Edit a registered device's record, or retire it (``retired: true``) / bring it back."""
     device = service.get_registered(db, device_id)
@@ -81,7 +83,7 @@ def update_device(device_id: str, body: DeviceUpdate, request: Request, db: DbSe
 @router.post("/{device_id}/reset", response_model=DevicePublic,
              responses={409: {"description": "A session is running, or the runtime refused"},
                         504: {"description": "Runtime silent"}})
-async def reset_device(device_id: str, request: Request, db: DbSession, user: DeviceOperator) -> DevicePublic:
+async def reset_device(device_id: DevicePath, request: Request, db: DbSession, user: DeviceOperator) -> DevicePublic:
     """Leave a latched protective stop or E-stop (after the cause is understood) so a session can start."""
     bridge = bus_of(request)
     entry = bridge.devices.get(device_id)

@@ -6,6 +6,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from backend.limits import Text
 from devices.protocol.keys import ID_PATTERN as DEVICE_ID  # a device id is a key chunk on the bus
 
 KIND = r"^[a-z][a-z0-9_]*$"
@@ -16,19 +17,19 @@ class DeviceRegister(BaseModel):
 
     device_id: str = Field(min_length=1, max_length=64, pattern=DEVICE_ID, description="its id on the bus")
     kind: str = Field(min_length=1, max_length=32, pattern=KIND, description="pvsed, end_effector, cable_arm, …")
-    name: str = Field("", max_length=200)
-    location: str = Field("", max_length=200)
-    serial_number: str = Field("", max_length=100)
-    notes: str = Field("", max_length=5000)
+    name: Text = Field("", max_length=200)
+    location: Text = Field("", max_length=200)
+    serial_number: Text = Field("", max_length=100)
+    notes: Text = Field("", max_length=5000)
 
 
 class DeviceUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: str | None = Field(None, max_length=200)
-    location: str | None = Field(None, max_length=200)
-    serial_number: str | None = Field(None, max_length=100)
-    notes: str | None = Field(None, max_length=5000)
+    name: Text | None = Field(None, max_length=200)
+    location: Text | None = Field(None, max_length=200)
+    serial_number: Text | None = Field(None, max_length=100)
+    notes: Text | None = Field(None, max_length=5000)
     retired: bool | None = Field(None, description="a retired device is kept on record but cannot start sessions")
 
     @model_validator(mode="after")

@@ -8,6 +8,7 @@ from fastapi import APIRouter, HTTPException, Query, status
 
 from backend.audit import record
 from backend.deps import ClinicianUser, CurrentUser, DbSession
+from backend.limits import NulFree, Offset, RowId
 from backend.patients import service
 from backend.patients.schemas import PatientCreate, PatientOut, PatientPage, PatientUpdate
 
@@ -20,8 +21,8 @@ _NOT_FOUND = {404: {"description": "Patient not found"}}
 def list_patients(
     db: DbSession,
     _user: CurrentUser,
-    q: Annotated[str, Query(max_length=200, description="Part of the code or the name")] = "",
-    offset: Annotated[int, Query(ge=0)] = 0,
+    q: Annotated[str, Query(max_length=200, description="Part of the code or the name"), NulFree] = "",
+    offset: Offset = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
     include_archived: bool = False,
 ) -> PatientPage:
@@ -41,7 +42,7 @@ def create_patient(body: PatientCreate, db: DbSession, user: ClinicianUser) -> P
 
 
 @router.get("/{patient_id}", response_model=PatientOut, responses=_NOT_FOUND)
-def get_patient(patient_id: int, db: DbSession, user: CurrentUser) -> PatientOut:
+def get_patient(patient_id: RowId, db: DbSession, user: CurrentUser) -> PatientOut:
     """One patient's record; who opened it is audited (``patient.view``)."""
     patient = service.get_patient_or_404(db, patient_id)
     record(db, user, "patient.view", "patient", patient.id, None, None)
@@ -50,7 +51,7 @@ def get_patient(patient_id: int, db: DbSession, user: CurrentUser) -> PatientOut
 
 
 @router.patch("/{patient_id}", response_model=PatientOut, responses={**_NOT_FOUND, 409: {"description": "Code taken"}})
-def update_patient(patient_id: int, body: PatientUpdate, db: DbSession, user: ClinicianUser) -> PatientOut:
+def update_patient(patient_id: RowId, body: PatientUpdate, db: DbSession, user: ClinicianUser) -> PatientOut:
     patient = service.get_patient_or_404(db, patient_id)
     try:
         patient = service.update_patient(db, patient, body, user)

@@ -8,16 +8,17 @@ from typing import Any, Literal
 from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
 
 from backend.db.models import SESSION_STATUSES
+from backend.limits import Offset, RowId, Text
 
 SessionStatus = Literal[SESSION_STATUSES]  # type: ignore[valid-type]
 
 
 class SessionCreate(BaseModel):
-    patient_id: int
-    device_id: str = Field(min_length=1, max_length=64)
-    controller: str = Field(min_length=1, max_length=64)
+    patient_id: RowId
+    device_id: Text = Field(min_length=1, max_length=64)
+    controller: Text = Field(min_length=1, max_length=64)
     params: dict[str, Any] = Field(default_factory=dict)
-    task: str = Field("", max_length=500, description="what the patient is asked to do, in the clinic's words "
+    task: Text = Field("", max_length=500, description="what the patient is asked to do, in the clinic's words "
                                                      "(e.g. \"elbow flexion-extension with the healthy arm leading, "
                                                      "20 repetitions\")")
     supervision: Literal["local", "remote"] = Field(
@@ -30,13 +31,13 @@ class SessionFilter(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    patient_id: int | None = Field(None, ge=1)
-    device_id: str | None = Field(None, max_length=64)
-    controller: str | None = Field(None, max_length=64)
+    patient_id: RowId | None = None
+    device_id: Text | None = Field(None, max_length=64)
+    controller: Text | None = Field(None, max_length=64)
     status: list[SessionStatus] = Field(default_factory=list, description="one or more (repeat the parameter)")
     created_from: AwareDatetime | None = Field(None, description="created at or after (ISO 8601 with zone)")
     created_to: AwareDatetime | None = Field(None, description="created before (ISO 8601 with zone)")
-    offset: int = Field(0, ge=0)
+    offset: Offset = 0
     limit: int = Field(50, ge=1, le=500)
 
 

@@ -253,3 +253,12 @@ def test_settings_refuse_the_default_or_a_short_secret_outside_development() -> 
         with pytest.raises(ValidationError, match="shorter than 32 bytes"):
             Settings(environment=environment, secret_key="short")
     assert Settings(environment="production", secret_key=TEST_SECRET).secret_key == TEST_SECRET
+
+
+def test_a_username_with_a_nul_character_is_422(app_client: TestClient) -> None:
+    """No username holds NUL, and PostgreSQL cannot compare text with one: 422, not a database error."""
+    r = app_client.post("/api/v1/auth/login", data={"username": "admin\x00", "password": DEMO_PASSWORD})
+    assert r.status_code == 422
+    assert r.json() == {"detail": "username: must not contain the NUL character (\\u0000)",
+                        "errors": [{"field": "username", "message": "must not contain the NUL character (\\u0000)",
+                                    "type": "value_error"}]}
