@@ -6,11 +6,14 @@ demand, so one kind's dependencies never slow another's start) and its default c
 
 from __future__ import annotations
 
+import functools
 import importlib
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 from devices.node.model import DeviceModel
+from devices.node.node import DeviceNode
+from devices.protocol import DeviceInfo
 
 
 @dataclass(frozen=True)
@@ -103,3 +106,13 @@ def kind_for_device(entry: str) -> tuple[str, str]:
         raise ValueError(f"cannot tell the kind of device {entry!r}: write it as {entry}=KIND with KIND one of "
                          f"{', '.join(KINDS)}")
     return entry, max(matches, key=len)
+
+
+@functools.cache
+def nominal_info(name: str) -> DeviceInfo:
+    """The ``info`` a simulator of kind ``name`` answers with its default options (its nominal limits, model
+    and channels), without a process or a bus: what a kind's device promises before any is online."""
+    spec = kind(name)
+    node = DeviceNode(build_model(name), f"{name.replace('_', '-')}-nominal", rate_hz=spec.rate_hz,
+                      physics_rate_hz=spec.physics_rate_hz)
+    return node.info

@@ -10,6 +10,7 @@ from typing import Any, Iterable, Mapping, Protocol
 import numpy as np
 
 from controllers.emg import EnvelopeFilter, activation, normalise
+from controllers.limits import check_device_limits
 from controllers.params import ParameterError
 from devices.protocol import DeviceInfo, DeviceState, ReferenceState
 
@@ -77,16 +78,10 @@ def check_emg_channels(info: DeviceInfo, needed: int, controller: str) -> None:
                              f"has {len(info.emg_channels)} ({', '.join(info.emg_channels) or 'none'})")
 
 
-def fill_torque_limits(values: dict[str, Any], info: DeviceInfo, names: Iterable[str]) -> None:
-    """``names[i]`` defaults to the device's torque limit of joint i; a user value above it is refused."""
-    for i, name in enumerate(names):
-        if i >= len(info.torque_max) or not info.torque_max[i]:
-            continue
-        bound = float(info.torque_max[i])
-        value = values.get(name)
-        if value is not None and value > bound + 1e-9:
-            raise ParameterError(f"{name} = {value:g} is above the device's torque limit {bound:g} (N·m) of "
-                                 f"{info.joint_names[i]}", parameter=name)
+def fill_device_limits(values: dict[str, Any], info: DeviceInfo, controller: str) -> None:
+    """The parameters the device bounds (``controllers.limits``): a user value beyond the device's limit is
+    refused; one not given is the device's own."""
+    for name, bound in check_device_limits(controller, values, info).items():
         values.setdefault(name, bound)
 
 

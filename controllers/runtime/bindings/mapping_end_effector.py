@@ -28,7 +28,7 @@ from .base import (
     ForcedModeField,
     check_emg_channels,
     fill_model,
-    fill_torque_limits,
+    fill_device_limits,
     mvc_for,
 )
 
@@ -58,7 +58,7 @@ class MappingOnEndEffector(ForcedModeField):
         k0 = info.extra.get("K_end0")
         if k0 and len(k0) >= 2:
             values.setdefault("K_end0", [float(k0[0]), float(k0[1])])
-        fill_torque_limits(values, info, ("torque_max_1", "torque_max_2"))
+        fill_device_limits(values, info, self.name)
         return REGISTRY[self.name].make_params(values)
 
     def initial_state(self, params: mapping.MappingParams) -> mapping.MappingState:

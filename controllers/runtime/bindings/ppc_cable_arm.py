@@ -27,7 +27,7 @@ from .base import (
     ForcedModeField,
     check_emg_channels,
     fill_model,
-    fill_torque_limits,
+    fill_device_limits,
     mvc_for,
 )
 
@@ -50,7 +50,7 @@ class PpcOnCableArm(ForcedModeField):
         REGISTRY[self.name].make_params(user_params)
         values = dict(user_params)
         fill_model(values, info.model, ARM_KEYS)
-        fill_torque_limits(values, info, ("torque_max_1", "torque_max_2"))
+        fill_device_limits(values, info, self.name)
         mass = patient.get("mass_kg") or info.extra.get("body_mass_kg")
         length = patient.get("forearm_length_m") or info.extra.get("forearm_hand_length_m")
         if mass:

@@ -10,11 +10,20 @@ from typing import Any
 import numpy as np
 
 from controllers import tpi
-from controllers.registry import REGISTRY, ParameterError
+from controllers.registry import REGISTRY
 from devices.protocol import DeviceInfo, DeviceState, ReferenceState
 from devices.protocol.columns import column_names
 
-from .base import NEUTRAL_A, BindingOutputs, Conditioner, ForcedModeField, check_emg_channels, fill_model, mvc_for
+from .base import (
+    NEUTRAL_A,
+    BindingOutputs,
+    Conditioner,
+    ForcedModeField,
+    check_emg_channels,
+    fill_device_limits,
+    fill_model,
+    mvc_for,
+)
 
 GRAVITY = 9.81
 
@@ -34,17 +43,7 @@ class TpiOnPvsed(ForcedModeField):
         the patient's anthropometrics and the device's nominal model fill what the user did not set."""
         REGISTRY[self.name].make_params(user_params)  # the user's values alone: the error names their parameter
         values = dict(user_params)
-        for name, device_bound, is_max in (("k_max", info.stiffness_max, True), ("sigma_min", info.stiffness_min, False)):
-            if not device_bound:
-                continue
-            bound = device_bound[0]
-            value = values.get(name)
-            if value is not None and (value > bound + 1e-9 if is_max else value < bound - 1e-9):
-                side = "above the device's maximum" if is_max else "below the device's minimum"
-                raise ParameterError(f"{name} = {value:g} is {side} stiffness {bound:g} (N·m/rad)", parameter=name)
-            values.setdefault(name, bound)
-        if info.torque_max:
-            values.setdefault("torque_max", float(info.torque_max[0]))
+        fill_device_limits(values, info, self.name)  # k_max, sigma_min and torque_max within the device's
         fill_model(values, info.model, ("J_j", "B_j", "J_1", "B_1"))
         if "J_j" in values:
             values.setdefault("M_m", values["J_j"])  # the admittance renders the link's own inertia
