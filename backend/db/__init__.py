@@ -1,6 +1,7 @@
 """Database layer: the declarative ``Base``, every model, engine/session factories and migrations.
 
-``from backend.db import Base, User, Patient, TherapySession, SessionEvent, TelemetryChunk, AuditLog``.
+``from backend.db import Base, User, Patient, Preset, PresetVersion, TherapySession, SessionEvent, TelemetryChunk,
+AuditLog``.
 """
 
 from backend.db.base import NAMING_CONVENTION, Base, UTCDateTime, utcnow
@@ -13,6 +14,9 @@ from backend.db.models import (
     AuditLogIsAppendOnly,
     MvcCalibration,
     Patient,
+    Preset,
+    PresetVersion,
+    PresetVersionIsImmutable,
     SessionEvent,
     TelemetryChunk,
     TherapySession,
@@ -29,6 +33,9 @@ __all__ = [
     "Base",
     "MvcCalibration",
     "Patient",
+    "Preset",
+    "PresetVersion",
+    "PresetVersionIsImmutable",
     "SessionEvent",
     "TelemetryChunk",
     "TherapySession",

@@ -92,6 +92,53 @@ class MvcCalibration(Base):
     finished_at: Mapped[datetime | None]
 
 
+class Preset(Base):
+    """A patient's saved controller parameters under a name. Its parameters are its versions' (the newest
+    is the one a session starts from); a change appends a version, it never edits one."""
+
+    __tablename__ = "presets"
+    __table_args__ = (UniqueConstraint("patient_id", "name"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    patient_id: Mapped[int] = mapped_column(ForeignKey("patients.id", ondelete="RESTRICT"))
+    name: Mapped[str] = mapped_column(String(100))
+    controller: Mapped[str] = mapped_column(String(64))
+    archived: Mapped[bool] = mapped_column(default=False)
+    created_by_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="RESTRICT"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    patient: Mapped[Patient] = relationship()
+    created_by: Mapped[User] = relationship()
+    versions: Mapped[list["PresetVersion"]] = relationship(back_populates="preset",
+                                                           order_by="PresetVersion.version")
+
+    @property
+    def latest(self) -> "PresetVersion":
+        return self.versions[-1]
+
+    def __repr__(self) -> str:
+        return f"Preset(id={self.id!r}, patient_id={self.patient_id!r}, name={self.name!r})"
+
+
+class PresetVersion(Base):
+    """One version of a preset: its parameters and why they changed. Never changed or deleted (the flush guard
+    below refuses it): a change of parameters is a new version."""
+
+    __tablename__ = "preset_versions"
+    __table_args__ = (UniqueConstraint("preset_id", "version"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    preset_id: Mapped[int] = mapped_column(ForeignKey("presets.id", ondelete="RESTRICT"))
+    version: Mapped[int]  # 1, 2, 3 … per preset
+    params: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    note: Mapped[str] = mapped_column(Text, default="")
+    created_by_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="RESTRICT"))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    preset: Mapped[Preset] = relationship(back_populates="versions")
+    created_by: Mapped[User] = relationship()
+
+
 class TherapySession(Base):
     """One therapy session of a patient on a device, run by a controller with parameters."""
 
@@ -113,9 +160,12 @@ class TherapySession(Base):
     last_seq: Mapped[int] = mapped_column(default=-1)  # last telemetry batch seq recorded
     fault_reason: Mapped[str] = mapped_column(Text, default="")
     summary: Mapped[dict[str, Any] | None]
+    # the preset version the session started from (its params, overridden by those given at the start)
+    preset_version_id: Mapped[int | None] = mapped_column(ForeignKey("preset_versions.id", ondelete="RESTRICT"))
 
     patient: Mapped[Patient] = relationship()
     created_by: Mapped[User] = relationship()
+    preset_version: Mapped[PresetVersion | None] = relationship()
 
     def __repr__(self) -> str:
         return f"TherapySession(id={self.id!r}, device_id={self.device_id!r}, status={self.status!r})"
@@ -182,8 +232,14 @@ class AuditLogIsAppendOnly(RuntimeError):
     pass
 
 
+class PresetVersionIsImmutable(RuntimeError):
+    pass
+
+
 @event.listens_for(Session, "before_flush")
 def _refuse_audit_changes(session: Session, _context: Any, _instances: Any) -> None:
     for obj in (*session.dirty, *session.deleted):
         if isinstance(obj, AuditLog) and (obj in session.deleted or session.is_modified(obj)):
             raise AuditLogIsAppendOnly("the audit log is append-only: its rows are never changed or deleted")
+        if isinstance(obj, PresetVersion) and (obj in session.deleted or session.is_modified(obj)):
+            raise PresetVersionIsImmutable("a preset version is never changed or deleted: add a new version")

@@ -15,7 +15,8 @@ from backend.db import Base, create_db_engine
 from backend.db.migrate import ALEMBIC_INI, alembic_config, heads, upgrade_head
 from tests.backend.conftest import BACKENDS
 
-TABLES = {"users", "patients", "sessions", "session_events", "telemetry_chunks", "audit_log"}
+TABLES = {"users", "patients", "mvc_calibrations", "presets", "preset_versions", "sessions", "session_events",
+          "telemetry_chunks", "audit_log"}
 
 
 def test_exactly_one_head() -> None:
@@ -74,7 +75,11 @@ def test_naming_convention_names_constraints(db_url: str) -> None:
             indexes = {i["name"] for i in insp.get_indexes("telemetry_chunks")}
             assert "ix_telemetry_chunks_session_id_t0" in indexes
             fks = {f["name"] for f in insp.get_foreign_keys("sessions")}
-            assert {"fk_sessions_patient_id_patients", "fk_sessions_created_by_id_users"} <= fks
+            assert {"fk_sessions_patient_id_patients", "fk_sessions_created_by_id_users",
+                    "fk_sessions_preset_version_id_preset_versions"} <= fks
+            assert "uq_presets_patient_id_name" in {u["name"] for u in insp.get_unique_constraints("presets")}
+            assert "uq_preset_versions_preset_id_version" in {u["name"] for u in
+                                                              insp.get_unique_constraints("preset_versions")}
     finally:
         engine.dispose()
 
