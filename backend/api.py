@@ -13,6 +13,7 @@ from backend.audit.routes import router as audit_router
 from backend.auth.routes import router as auth_router
 from backend.calibrations.routes import router as calibrations_router
 from backend.patients.routes import router as patients_router
+from backend.presets.routes import router as presets_router
 from backend.users.routes import router as users_router
 from backend.catalog.routes import router as controllers_router
 from backend.devices.routes import router as devices_router
@@ -24,6 +25,7 @@ api_router.include_router(auth_router)
 api_router.include_router(users_router)
 api_router.include_router(patients_router)
 api_router.include_router(calibrations_router)
+api_router.include_router(presets_router)
 api_router.include_router(audit_router)
 api_router.include_router(devices_router)
 api_router.include_router(controllers_router)

@@ -57,7 +57,7 @@ def format_markdown(app: FastAPI) -> str:
         "Who may call each endpoint. Generated from the routes' own dependencies (`python -m backend.permissions >",
         "docs/permissions.md`); `tests/backend/test_permissions.py` keeps this page equal to the code and calls",
         "every route as every role. Roles: **admin** manages users and devices and reads the audit log;",
-        "**clinician** manages patients and sessions; **therapist** runs sessions and changes modes and",
+        "**clinician** manages patients, their presets and sessions; **therapist** runs sessions and changes modes and",
         "parameters. Without a token only the routes marked *anyone* answer (401 otherwise); a role marked — gets",
         "403 \"Your role (…) may not do this\". The E-stop is open to every signed-in user on purpose: whoever",
         "sees a danger may stop the device. *(token)*: a WebSocket checks the access token given in its `token`",

@@ -114,7 +114,13 @@ class Preset(Base):
 
     @property
     def latest(self) -> "PresetVersion":
+        """The newest version (a preset always has one: it is created with version 1)."""
         return self.versions[-1]
+
+    @property
+    def label(self) -> str:
+        """How messages name it: ``Preset 3 ("Gentle")``."""
+        return f'Preset {self.id} ("{self.name}")'
 
     def __repr__(self) -> str:
         return f"Preset(id={self.id!r}, patient_id={self.patient_id!r}, name={self.name!r})"

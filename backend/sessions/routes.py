@@ -34,7 +34,8 @@ router = APIRouter(prefix="/sessions", tags=["sessions"])
 SessionRunner = Annotated[User, Depends(require_roles("clinician", "therapist"))]
 
 
-def _raise(exc: SessionError) -> None:
+def raise_http(exc: SessionError) -> None:
+    """A service error as the HTTP answer: a 422 with a list of errors in the app's validation shape."""
     if exc.status_code == 422 and isinstance(exc.detail, list):  # same shape as FastAPI's own validation errors
         raise RequestValidationError(exc.detail) from None
     raise HTTPException(exc.status_code, exc.detail) from None
@@ -48,7 +49,7 @@ async def create_session(body: SessionCreate, request: Request, db: DbSession, u
     try:
         session = await service.start(db, bus_of(request), user, body, settings.runtime_timeout_s)
     except SessionError as exc:
-        _raise(exc)
+        raise_http(exc)
     return service.public(session)
 
 
@@ -64,7 +65,7 @@ def _get(db, session_id: int) -> TherapySession:
     try:
         return service.get_or_404(db, session_id)
     except SessionError as exc:
-        _raise(exc)
+        raise_http(exc)
 
 
 @router.get("/{session_id}", response_model=SessionPublic)
@@ -79,7 +80,7 @@ async def stop_session(session_id: int, request: Request, db: DbSession, user: S
     try:
         session = await service.stop(db, bus_of(request), user, session, settings.runtime_timeout_s)
     except SessionError as exc:
-        _raise(exc)
+        raise_http(exc)
     return service.public(session)
 
 
@@ -89,7 +90,7 @@ async def _control(session_id: int, request: Request, db, user: User, settings, 
         session = await service.control(db, bus_of(request), user, session, runtime_request,
                                         settings.runtime_timeout_s)
     except SessionError as exc:
-        _raise(exc)
+        raise_http(exc)
     return service.public(session)
 
 

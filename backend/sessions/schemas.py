@@ -5,17 +5,26 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class SessionCreate(BaseModel):
     patient_id: int
     device_id: str = Field(min_length=1, max_length=64)
     controller: str = Field(min_length=1, max_length=64)
-    params: dict[str, Any] = Field(default_factory=dict)
+    params: dict[str, Any] = Field(default_factory=dict, description="With a preset: the values that differ "
+                                                                     "from the preset version's")
+    preset_id: int | None = Field(None, description="Start from this preset of the patient (its newest version)")
+    preset_version_id: int | None = Field(None, description="Start from this version of a preset of the patient")
     supervision: Literal["local", "remote"] = Field(
         "remote", description="local: a therapist is at the device; remote: steered from the dashboard only "
                               "(the session pauses when the backend is gone for 5 s; docs/safety.md)")
+
+    @model_validator(mode="after")
+    def _one_preset(self) -> "SessionCreate":
+        if self.preset_id is not None and self.preset_version_id is not None:
+            raise ValueError("give preset_id (its newest version) or preset_version_id, not both")
+        return self
 
 
 class ModeChange(BaseModel):
@@ -33,6 +42,9 @@ class SessionPublic(BaseModel):
     params: dict[str, Any]
     status: str
     supervision: str
+    preset_version_id: int | None = Field(description="The preset version the session started from, if any")
+    preset_id: int | None
+    preset_version: int | None = Field(description="That version's number within its preset")
     created_at: datetime
     started_at: datetime | None
     stopped_at: datetime | None

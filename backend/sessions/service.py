@@ -2,7 +2,8 @@
 
 Errors are ``SessionError``s carrying the HTTP status and a message that says what to do next; the
 routes only translate them. Parameters are validated here against the controller registry's schema
-(the runtime validates them again against the device's limits).
+(the runtime validates them again against the device's limits). A session started from a preset runs
+that preset version's parameters with the request's ``params`` over them, and records the version.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from backend.audit.service import record
 from backend.calibrations.store import latest_mvc
 from backend.bus import BusBridge, RuntimeUnavailable
 from backend.db.base import utcnow
-from backend.db.models import Patient, TherapySession, User
+from backend.db.models import Patient, Preset, PresetVersion, TherapySession, User
 from backend.patients.service import get_patient_or_404
 from backend.sessions.schemas import SessionCreate, SessionPublic
 from controllers.registry import REGISTRY, ParameterError
@@ -37,10 +38,12 @@ class SessionError(Exception):
 
 
 def public(session: TherapySession) -> SessionPublic:
+    version = session.preset_version if session.preset_version_id is not None else None
     return SessionPublic(
         id=session.id, patient_id=session.patient_id, patient_code=session.patient.code,
         device_id=session.device_id, controller=session.controller, params=session.params, status=session.status,
-        supervision=session.supervision,
+        supervision=session.supervision, preset_version_id=session.preset_version_id,
+        preset_id=version.preset_id if version else None, preset_version=version.version if version else None,
         created_at=session.created_at, started_at=session.started_at, stopped_at=session.stopped_at,
         sample_count=session.sample_count, fault_reason=session.fault_reason,
     )
@@ -72,6 +75,33 @@ def validate_params(controller: str, params: dict[str, Any]) -> None:
         raise SessionError(422, [{"loc": loc, "type": "value_error", "msg": str(exc)}]) from None
 
 
+def preset_version_for(db: Session, body: SessionCreate, patient: Patient) -> PresetVersion | None:
+    """The preset version a session starts from (``preset_version_id``, or ``preset_id``'s newest), checked to
+    be the patient's, the controller's and not archived; None without a preset."""
+    if body.preset_version_id is not None:
+        field, version = "preset_version_id", db.get(PresetVersion, body.preset_version_id)
+        if version is None:
+            raise SessionError(404, f"Preset version {body.preset_version_id} not found")
+        preset = version.preset
+    elif body.preset_id is not None:
+        field, preset = "preset_id", db.get(Preset, body.preset_id)
+        if preset is None:
+            raise SessionError(404, f"Preset {body.preset_id} not found")
+        version = preset.latest
+    else:
+        return None
+    name = preset.label
+    if preset.patient_id != patient.id:
+        raise SessionError(422, [{"loc": ["body", field], "type": "value_error",
+                                  "msg": f"{name} belongs to patient {preset.patient.code}, not to {patient.code}"}])
+    if preset.controller != body.controller:
+        raise SessionError(422, [{"loc": ["body", field], "type": "value_error",
+                                  "msg": f"{name} is for controller {preset.controller}, not {body.controller}"}])
+    if preset.archived:
+        raise SessionError(409, f"{name} is archived; a clinician may restore it, or choose another preset")
+    return version
+
+
 def _refusal(reply: RuntimeReply) -> SessionError:
     status = _STATUS_OF_CODE.get(reply.code, 409)
     if status == 422:
@@ -88,7 +118,9 @@ async def ask_runtime(bridge: BusBridge, device_id: str, request: RuntimeRequest
 
 async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate, timeout: float) -> TherapySession:
     patient = get_patient_or_404(db, body.patient_id)
-    validate_params(body.controller, body.params)
+    version = preset_version_for(db, body, patient)
+    params = {**version.params, **body.params} if version is not None else dict(body.params)
+    validate_params(body.controller, params)
     entry = bridge.devices.get(body.device_id)
     if entry is None:
         raise SessionError(404, f"Device {body.device_id} is not known: no device node with that id has joined "
@@ -104,8 +136,8 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
     if busy is not None:
         raise SessionError(409, f"Device {body.device_id} is busy with session {busy.id}; stop it first")
     session = TherapySession(patient_id=patient.id, device_id=body.device_id, controller=body.controller,
-                             params=body.params, status="starting", supervision=body.supervision,
-                             created_by_id=user.id)
+                             params=params, status="starting", supervision=body.supervision,
+                             created_by_id=user.id, preset_version_id=version.id if version is not None else None)
     db.add(session)
     db.commit()
     profile = patient_profile(patient)
@@ -113,7 +145,7 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
     if mvc is not None:  # the patient's own calibration; without one the device's nominal values are used
         profile["mvc"] = mvc
     request = RuntimeRequest(op="start", session_id=str(session.id), controller=body.controller,
-                             params=body.params, patient=profile, supervision=body.supervision)
+                             params=params, patient=profile, supervision=body.supervision)
     try:
         reply = await ask_runtime(bridge, body.device_id, request, timeout)
         if not reply.ok:
@@ -125,7 +157,7 @@ async def start(db: Session, bridge: BusBridge, user: User, body: SessionCreate,
     session.status, session.started_at = "running", utcnow()
     record(db, user, "session.start", "session", session.id, None,
            {"patient_id": patient.id, "device_id": body.device_id, "controller": body.controller,
-            "params": body.params, "supervision": body.supervision})
+            "params": params, "supervision": body.supervision, "preset_version_id": session.preset_version_id})
     db.commit()
     return session
 

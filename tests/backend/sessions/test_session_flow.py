@@ -203,6 +203,42 @@ def test_a_therapist_steers_the_running_session(stack: Stack):
         assert client.post("/api/v1/devices/pvsed-1/reset").status_code == 200
 
 
+def test_a_session_starts_from_a_preset_and_records_its_version(stack: Stack):
+    with stack.client("clinician") as client:
+        patient = _patient_id(client)
+        created = client.post(f"/api/v1/patients/{patient}/presets",
+                              json={"name": f"flow {time.monotonic_ns()}", "controller": "tpi",
+                                    "params": {"R_a": 7.0, "beta": 0.4}, "note": "first"})
+        assert created.status_code == 201, created.text
+        preset = created.json()
+        # checked against the online PVSED's own info (its limits are the nominal ones here)
+        refused = client.post(f"/api/v1/presets/{preset['id']}/versions", json={"params": {"k_max": 150}})
+        assert refused.status_code == 422
+        assert refused.json()["detail"] == ("params.k_max: k_max = 150 is above the device's maximum stiffness "
+                                            "119.49 (N·m/rad)")
+        second = client.post(f"/api/v1/presets/{preset['id']}/versions",
+                             json={"params": {"R_a": 6.0, "beta": 0.4}, "note": "tighter"})
+        assert second.status_code == 201, second.text
+        version = second.json()
+        response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": "pvsed-1",
+                                                         "controller": "tpi", "preset_id": preset["id"],
+                                                         "params": {"beta": 0.5}})
+        assert response.status_code == 201, response.text
+        session = response.json()
+        assert (session["preset_version_id"], session["preset_id"], session["preset_version"]) == \
+            (version["id"], preset["id"], 2)
+        assert session["params"] == {"R_a": 6.0, "beta": 0.5}  # the version's, with the request's over them
+        started = _wait(lambda: next((e for e in client.get(f"/api/v1/sessions/{session['id']}/events").json()
+                                      if e["kind"] == "started"), None), 5, "the started event")
+        assert started["data"]["params"] == {"R_a": 6.0, "beta": 0.5}  # what the runtime runs
+        assert client.post(f"/api/v1/sessions/{session['id']}/stop").status_code == 200
+        # a later version does not change what the session ran
+        client.post(f"/api/v1/presets/{preset['id']}/versions", json={"params": {"R_a": 9.0}})
+        stored = client.get(f"/api/v1/sessions/{session['id']}").json()
+        assert (stored["preset_version_id"], stored["preset_version"], stored["params"]) == \
+            (version["id"], 2, {"R_a": 6.0, "beta": 0.5})
+
+
 def test_an_mvc_calibration_runs_on_the_device_and_normalises_the_next_session(stack: Stack):
     with stack.client("therapist") as client:
         patient = _patient_id(client)
