@@ -9,6 +9,9 @@ import type {
   Page,
   Patient,
   PatientCreate,
+  Preset,
+  PresetCreate,
+  PresetVersion,
   Session,
   SessionCreate,
   SessionEvent,
@@ -348,6 +351,19 @@ export class ApiClient {
     return this.request("POST", `/patients/${encodeURIComponent(patientId)}/calibrations`, {
       json: { device_id: deviceId, duration_s: durationS },
     });
+  }
+
+  // ---- presets ----
+  /** A patient's presets by name, each with its newest version (archived ones left out). */
+  listPresets(patientId: number, q: { controller?: string } = {}, signal?: AbortSignal): Promise<Preset[]> {
+    return this.request("GET", `/patients/${encodeURIComponent(patientId)}/presets`, { query: q, signal });
+  }
+  createPreset(patientId: number, p: PresetCreate): Promise<Preset> {
+    return this.request("POST", `/patients/${encodeURIComponent(patientId)}/presets`, { json: p });
+  }
+  /** A new version of a preset: its complete parameters from now on. */
+  addPresetVersion(presetId: number, v: { params: Record<string, unknown>; note?: string }): Promise<PresetVersion> {
+    return this.request("POST", `/presets/${encodeURIComponent(presetId)}/versions`, { json: v });
   }
 
   // ---- devices & controllers ----

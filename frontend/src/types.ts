@@ -129,6 +129,10 @@ export interface Session {
   /** Not in the original contract; sent by the backend. */
   created_at?: string;
   fault_reason?: string;
+  /** The preset version the session started from (null: none), its preset and its number. */
+  preset_version_id?: number | null;
+  preset_id?: number | null;
+  preset_version?: number | null;
 }
 
 export interface SessionCreate {
@@ -138,6 +142,9 @@ export interface SessionCreate {
   params: Record<string, unknown>;
   /** "remote" (default): the session pauses when the server is gone 5 s; "local": a therapist is at the device. */
   supervision?: "remote" | "local";
+  /** Start from this preset version: its params, with `params` over them (or `preset_id`: its newest version). */
+  preset_version_id?: number;
+  preset_id?: number;
 }
 
 export interface Telemetry {
@@ -233,4 +240,38 @@ export interface Calibration {
   error: string;
   created_at: string;
   finished_at: string | null;
+}
+
+/** One version of a preset (``/presets/{id}/versions/{version}``): never changed once saved. */
+export interface PresetVersion {
+  id: number;
+  preset_id: number;
+  version: number;
+  /** The controller's parameters in data units (SI, as the schema states them); left out: the default. */
+  params: Record<string, unknown>;
+  note: string;
+  created_by: string;
+  created_at: string;
+}
+
+/** A patient's saved parameters for one controller (``/patients/{id}/presets``), with its newest version. */
+export interface Preset {
+  id: number;
+  patient_id: number;
+  name: string;
+  controller: string;
+  archived: boolean;
+  created_by: string;
+  created_at: string;
+  version_count: number;
+  latest: PresetVersion;
+  /** Only from ``GET /presets/{id}``: every version, oldest first. */
+  versions?: PresetVersion[];
+}
+
+export interface PresetCreate {
+  name: string;
+  controller: string;
+  params: Record<string, unknown>;
+  note?: string;
 }

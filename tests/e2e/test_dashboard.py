@@ -135,3 +135,48 @@ def test_a_therapist_runs_an_mvc_trial_from_the_patient_page(stack: Stack, page,
     rows = page.get_by_test_id("calibrations-table").locator("tbody tr")
     _wait_for(lambda: rows.count() >= 1 and "mV" in rows.first.inner_text(), 5, "the trial in the list")
     section.screenshot(path=str(tmp_path / "calibration.png"))
+
+
+def test_a_clinician_saves_a_preset_and_starts_a_session_from_it(stack: Stack, page, tmp_path):
+    sign_in(stack, page, "clinician", without_3d_view=True)
+    page.goto(f"{stack.url}/sessions/new")
+    page.get_by_test_id("new-session-patient").select_option(label="P-0001 — Demo Patient Anna")
+    device = page.get_by_test_id("new-session-device")
+    _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
+    device.select_option("pvsed-1")
+    picker = page.get_by_test_id("new-session-preset")
+    _wait_for(lambda: "no preset" in picker.inner_text(), 5, "the empty preset picker")
+    page.get_by_test_id("param-R_a").fill("7")
+    page.get_by_test_id("preset-save-box").locator("summary").click()
+    name = f"Week {time.monotonic_ns() % 100000}"
+    page.get_by_test_id("preset-save-name").fill(name)
+    page.get_by_test_id("preset-save-note").fill("wider active region")
+    page.get_by_test_id("preset-save").click()
+    _wait_for(lambda: picker.evaluate("s => s.selectedOptions[0]?.text") == f"{name} — v1", 5, "the new preset chosen")
+    assert "version 1" in page.get_by_test_id("new-session-preset-info").inner_text()
+    # choosing no preset and then the preset again fills the form with its values
+    page.get_by_test_id("param-R_a").fill("9")
+    picker.select_option(index=0)
+    picker.select_option(label=f"{name} — v1")
+    assert page.get_by_test_id("param-R_a").input_value() == "7"
+    page.get_by_test_id("param-R_p").fill("12")  # a change on top of the preset
+    # the input loses the focus before the full-page picture: with it focused, headless Chromium scrolled the
+    # page on the click's mousedown after the picture, and the click missed the button
+    page.evaluate("document.activeElement.blur()")
+    page.screenshot(path=str(tmp_path / "new-session-preset.png"), full_page=True)
+    page.get_by_test_id("start-session").click()
+    page.wait_for_url(re.compile(r"/sessions/\d+$"), timeout=10_000)
+    session_id = int(page.url.rstrip("/").rsplit("/", 1)[-1])
+    with stack.client("clinician") as client:
+        session = client.get(f"/api/v1/sessions/{session_id}").json()
+        preset = client.get(f"/api/v1/presets/{session['preset_id']}").json()
+        assert preset["name"] == name and session["preset_version"] == 1
+        assert session["preset_version_id"] == preset["latest"]["id"]
+        assert session["params"] == {"R_a": 7.0, "R_p": 12.0}
+        assert client.post(f"/api/v1/sessions/{session_id}/stop").status_code == 200
+    # the patient page lists it with its version count
+    page.goto(f"{stack.url}/patients/{session['patient_id']}")
+    row = page.get_by_test_id("presets-table").locator("tbody tr", has_text=name)
+    row.wait_for(timeout=10_000)
+    assert "tpi" in row.inner_text() and "wider active region" in row.inner_text()
+    page.get_by_test_id("presets").screenshot(path=str(tmp_path / "patient-presets.png"))

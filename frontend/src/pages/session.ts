@@ -608,6 +608,7 @@ async function renderReview(
               ["Device", session.device_id],
               ["Controller", ctl?.title ? `${ctl.title} (${session.controller})` : session.controller],
               ["Supervision", supervisionText(session.supervision)],
+              ["Preset", session.preset_version_id ? `preset ${session.preset_id}, version ${session.preset_version}` : "none"],
               ["Started", formatDateTime(session.started_at ?? session.created_at)],
               ["Stopped", formatDateTime(session.stopped_at)],
               ["Duration", formatDuration(sessionDurationSeconds(session.started_at ?? session.created_at, session.stopped_at))],

@@ -1,5 +1,5 @@
 import type { PageContext } from "../app";
-import { ApiError, describeError } from "../api";
+import { ApiError, describeError, type FieldError } from "../api";
 import { h, messageBox, setChildren } from "../dom";
 import {
   axisLabel,
@@ -19,8 +19,10 @@ import {
   type ParamCheck,
   type ParamRaw,
 } from "../params";
-import type { ControllerInfo, Device, Patient } from "../types";
+import { MAY_EDIT_PRESETS, presetInputs, presetLabel, sendsParam, versionLine } from "../presets";
+import type { ControllerInfo, Device, Patient, Preset } from "../types";
 import { debounce, field, pairField } from "../ui";
+import { formatDateTime } from "../units";
 
 type ParamInput = HTMLInputElement | HTMLSelectElement;
 
@@ -70,6 +72,33 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   const controllerDesc = h("div", { class: "muted" });
   const controllerMsg = messageBox();
 
+  // A preset of the chosen patient for the chosen controller fills the parameters; the session records its version.
+  const presetSel = h("select", { id: "ns-preset", testid: "new-session-preset" });
+  const presetField = field("Preset", presetSel, {
+    hint: "The patient's saved parameters for this controller. Choosing one fills the parameters below; what you change there is sent on top of it.",
+  });
+  const presetInfo = h("div", { class: "muted", testid: "new-session-preset-info", "aria-live": "polite" });
+  const presetMsg = messageBox("new-session-preset-error");
+
+  // Clinicians save the form's parameters as a new preset of the patient (only values that differ from the defaults).
+  const mayEditPresets = MAY_EDIT_PRESETS.has(ctx.app.user?.role ?? "");
+  const saveName = h("input", { type: "text", id: "ns-save-name", maxlength: "100", autocomplete: "off", testid: "preset-save-name" });
+  const saveNote = h("input", { type: "text", id: "ns-save-note", maxlength: "2000", autocomplete: "off", testid: "preset-save-note" });
+  const saveNameField = field("Preset name", saveName);
+  const saveNoteField = field("Note", saveNote, { hint: "Why these values; shown with the preset's version." });
+  const saveBtn = h("button", { type: "button", class: "btn", testid: "preset-save" }, "Save as preset");
+  const saveMsg = messageBox("preset-save-msg");
+  const saveBox = mayEditPresets
+    ? h(
+        "details",
+        { class: "ns-step preset-save", testid: "preset-save-box" },
+        h("summary", null, "Save these parameters as a preset…"),
+        h("div", { class: "grid-2" }, saveNameField.wrap, saveNoteField.wrap),
+        h("div", { class: "actions" }, saveBtn),
+        saveMsg.el,
+      )
+    : null;
+
   // Who watches the patient decides what the device does if the dashboard's server goes away (docs/safety.md).
   const supervisionRadio = (value: "remote" | "local", label: string, checked: boolean) =>
     h("label", { class: "radio" },
@@ -109,8 +138,10 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       deviceMsg.el,
     ),
     h("section", { class: "ns-step", "aria-label": "Controller" }, controllerField.wrap, controllerDesc, controllerMsg.el),
+    h("section", { class: "ns-step", "aria-label": "Preset" }, presetField.wrap, presetInfo, presetMsg.el),
     supervisionBox,
     paramsBox,
+    saveBox,
     startMsg.el,
     h("div", { class: "actions" }, startBtn),
   );
@@ -122,6 +153,8 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   let controllers: ControllerInfo[] = [];
   let specs: FieldSpec[] = [];
   let paramFields: Array<{ spec: FieldSpec; f: ParamWidget }> = [];
+  let presets: Preset[] = [];
+  let preset: Preset | null = null; // the one chosen: its newest version fills the form and is sent
 
   // ---- patients ----
   const fillPatients = (keep: string) => {
@@ -246,6 +279,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     );
     if (keep && usable.some((c) => c.name === keep)) controllerSel.value = keep;
     buildParams();
+    if (controllerSel.value !== keep) void loadPresets(null);
   };
 
   const buildParams = () => {
@@ -300,6 +334,56 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
         : null,
     );
   };
+
+  // ---- presets ----
+  /** Fill the parameter form with the preset's version: its values, the defaults for the others. */
+  const applyPreset = (p: Preset) => {
+    const inputs = presetInputs(specs, p.latest.params);
+    for (const { spec, f } of paramFields) {
+      f.write(inputs[spec.name]);
+      f.setError(null);
+      f.wrap.classList.toggle("changed", !isDefaultInput(spec, inputs[spec.name]));
+    }
+  };
+  const choosePreset = (p: Preset | null) => {
+    const changed = (p?.id ?? null) !== (preset?.id ?? null);
+    preset = p;
+    presetField.setError(null);
+    presetInfo.textContent = p ? versionLine(p, formatDateTime) : "";
+    if (p && changed) applyPreset(p);
+  };
+  const fillPresets = (select: number | null) => {
+    setChildren(
+      presetSel,
+      h("option", { value: "" }, presets.length ? "— none: start from the defaults —" : "— no preset for this patient and controller —"),
+      presets.map((p) => h("option", { value: String(p.id) }, presetLabel(p))),
+    );
+    presetSel.disabled = !presets.length;
+    const found = presets.find((p) => p.id === select) ?? null;
+    presetSel.value = found ? String(found.id) : "";
+    choosePreset(found);
+  };
+  let presetsAsked = 0;
+  /** The chosen patient's presets for the chosen controller; `select` keeps (or picks) one of them. */
+  const loadPresets = async (select: number | null = preset?.id ?? null) => {
+    const pid = Number(patientSel.value);
+    const controller = controllerSel.value;
+    const asked = ++presetsAsked;
+    let rows: Preset[] = [];
+    if (pid && controller) {
+      try {
+        rows = await api.listPresets(pid, { controller }, ctx.signal);
+        presetMsg.clear();
+      } catch (e) {
+        if (ctx.signal.aborted) return;
+        presetMsg.error(`Could not load the presets. ${describeError(e)}`);
+      }
+    } else presetMsg.clear();
+    if (asked !== presetsAsked) return; // the patient or controller changed meanwhile
+    presets = rows;
+    fillPresets(select);
+  };
+  presetSel.addEventListener("change", () => choosePreset(presets.find((p) => String(p.id) === presetSel.value) ?? null));
 
   const resetDefaults = () => {
     for (const { spec, f } of paramFields) {
@@ -436,8 +520,12 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   controllerSel.addEventListener("change", () => {
     buildParams();
     controllerField.setError(null);
+    void loadPresets(null);
   });
-  patientSel.addEventListener("change", () => patientField.setError(null));
+  patientSel.addEventListener("change", () => {
+    patientField.setError(null);
+    void loadPresets(null);
+  });
 
   const loadControllers = async () => {
     try {
@@ -448,6 +536,72 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       controllerMsg.error(`Could not load the controllers. ${describeError(e)}`);
     }
   };
+
+  /**
+   * Check every parameter field (refusals go to `bad`) and return the values to send: those that differ from
+   * the preset's version when one is given, else from the defaults (the server applies those; model values
+   * come from the patient and the device). A pair changed on any axis is sent whole, as a list.
+   */
+  const readParams = (presetParams: Record<string, unknown> | null, bad: (el: HTMLElement, text: string) => void) => {
+    const params: Record<string, unknown> = {};
+    for (const { spec, f } of paramFields) {
+      const r = validateOne(spec, f);
+      if (!r.ok) {
+        reveal(f.wrap);
+        bad(inputFor(f, r), r.error);
+      } else if (!r.omit && sendsParam(spec, f.read(), presetParams)) params[spec.name] = r.value;
+    }
+    return params;
+  };
+
+  // ---- save as preset ----
+  saveBtn.addEventListener("click", async () => {
+    for (const check of pendingChecks) check.cancel();
+    saveMsg.clear();
+    saveNameField.setError(null);
+    const pid = Number(patientSel.value);
+    const ctl = controllers.find((c) => c.name === controllerSel.value);
+    const name = saveName.value.trim();
+    if (!pid || !ctl) {
+      saveMsg.error("Choose the patient and the controller first.");
+      return;
+    }
+    if (!name) {
+      saveNameField.setError("Name the preset.");
+      saveName.focus();
+      return;
+    }
+    const problems: string[] = [];
+    let firstBad: HTMLElement | null = null;
+    const params = readParams(null, (el, text) => {
+      problems.push(text.replace(/[.\s]+$/, ""));
+      firstBad = firstBad ?? el;
+    });
+    if (problems.length) {
+      saveMsg.error(`Not saved: ${problems.join("; ")}. Correct the highlighted fields, then save again.`);
+      (firstBad as HTMLElement | null)?.focus();
+      return;
+    }
+    saveBtn.disabled = true;
+    try {
+      const created = await api.createPreset(pid, { name, controller: ctl.name, params, note: saveNote.value.trim() });
+      saveName.value = "";
+      saveNote.value = "";
+      await loadPresets(created.id);
+      saveMsg.info(`Saved as preset “${created.name}” (version 1); the session will start from it.`);
+    } catch (e) {
+      if (ctx.signal.aborted) return;
+      if (e instanceof ApiError && e.status === 409) {
+        saveNameField.setError(e.message);
+        saveName.focus();
+      } else if (e instanceof ApiError && e.status === 422 && placeFieldErrors(e).placed) {
+        saveMsg.error(`Not saved: the server refused a value (${messagesOf(e)}). Correct the highlighted field and save again.`);
+        (form.querySelector("[aria-invalid=true]") as HTMLElement | null)?.focus();
+      } else saveMsg.error(describeError(e));
+    } finally {
+      saveBtn.disabled = false;
+    }
+  });
 
   // ---- start ----
   form.addEventListener("submit", async (ev) => {
@@ -478,18 +632,8 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       controllerField.setError("Choose a controller.");
       bad(controllerSel, "choose a controller");
     }
-    const params: Record<string, unknown> = {};
-    for (const { spec, f } of paramFields) {
-      const r = validateOne(spec, f);
-      if (!r.ok) {
-        reveal(f.wrap);
-        bad(inputFor(f, r), r.error);
-      } else if (r.omit) continue;
-      // left at its default: not sent (the server applies it; model values come from the patient/device);
-      // a pair changed on any axis is sent whole, as a list
-      else if (!spec.required && isDefaultInput(spec, f.read())) continue;
-      else params[spec.name] = r.value;
-    }
+    const chosen = preset;
+    const params = readParams(chosen ? chosen.latest.params : null, bad);
     if (problems.length) {
       startMsg.error(`Not started: ${problems.join("; ")}. Correct the highlighted fields, then press Start again.`);
       (firstBad as HTMLElement | null)?.focus();
@@ -502,6 +646,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     try {
       const s = await api.createSession({
         patient_id: pid, device_id: dev!.device_id, controller: ctl!.name, params, supervision: selectedSupervision(),
+        ...(chosen ? { preset_version_id: chosen.latest.id } : {}),
       });
       ctx.app.navigate(`/sessions/${s.id}`);
     } catch (e) {
@@ -515,43 +660,56 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     }
   });
 
-  function handleStartError(e: ApiError): void {
+  /** A 422's field errors, or its message as one. */
+  const itemsOf = (e: ApiError): FieldError[] =>
+    e.fieldErrors.length ? e.fieldErrors : [{ path: [] as Array<string | number>, field: null, message: e.message }];
+  const messagesOf = (e: ApiError) => itemsOf(e).map((fe) => fe.message.replace(/[.\s]+$/, "")).join("; ");
+
+  /** Put each of a 422's messages next to its field (a parameter, the patient, device, controller or preset). */
+  function placeFieldErrors(e: ApiError): { placed: number } {
     const names = new Set(paramFields.map((p) => p.spec.name));
+    const mentions = (text: string) =>
+      paramFields.filter((p) => new RegExp(`(^|[^A-Za-z0-9_])${p.spec.name}([^A-Za-z0-9_]|$)`).test(text));
     let placed = 0;
-    if (e.status === 422) {
-      const mentions = (text: string) =>
-        paramFields.filter((p) => new RegExp(`(^|[^A-Za-z0-9_])${p.spec.name}([^A-Za-z0-9_]|$)`).test(text));
-      const items = e.fieldErrors.length ? e.fieldErrors : [{ path: [] as Array<string | number>, field: null, message: e.message }];
-      for (const fe of items) {
-        const name = fe.path.find((p) => typeof p === "string" && names.has(p)) as string | undefined;
-        const pf = name ? paramFields.find((p) => p.spec.name === name) : undefined;
-        if (pf) {
-          pf.f.setError(fe.message, axisNamed(pf.spec, fe.message));
-          reveal(pf.f.wrap);
+    for (const fe of itemsOf(e)) {
+      const name = fe.path.find((p) => typeof p === "string" && names.has(p)) as string | undefined;
+      const pf = name ? paramFields.find((p) => p.spec.name === name) : undefined;
+      if (pf) {
+        pf.f.setError(fe.message, axisNamed(pf.spec, fe.message));
+        reveal(pf.f.wrap);
+        placed++;
+      } else if (fe.field === "patient_id") {
+        patientField.setError(fe.message);
+        placed++;
+      } else if (fe.field === "device_id") {
+        deviceField.setError(fe.message);
+        placed++;
+      } else if (fe.field === "controller") {
+        controllerField.setError(fe.message);
+        placed++;
+      } else if (fe.field === "preset_id" || fe.field === "preset_version_id") {
+        presetField.setError(fe.message);
+        placed++;
+      } else {
+        // e.g. loc ["body", "params"] from the runtime: a message that names a parameter goes next to it
+        for (const p of mentions(fe.message)) {
+          p.f.setError(fe.message, axisNamed(p.spec, fe.message));
+          reveal(p.f.wrap);
           placed++;
-        } else if (fe.field === "patient_id") {
-          patientField.setError(fe.message);
-          placed++;
-        } else if (fe.field === "device_id") {
-          deviceField.setError(fe.message);
-          placed++;
-        } else if (fe.field === "controller") {
-          controllerField.setError(fe.message);
-          placed++;
-        } else {
-          // e.g. loc ["body", "params"] from the runtime: a message that names a parameter goes next to it
-          for (const p of mentions(fe.message)) {
-            p.f.setError(fe.message, axisNamed(p.spec, fe.message));
-            reveal(p.f.wrap);
-            placed++;
-          }
         }
       }
+    }
+    return { placed };
+  }
+
+  function handleStartError(e: ApiError): void {
+    if (e.status === 422) {
+      const { placed } = placeFieldErrors(e);
       const first = form.querySelector("[aria-invalid=true]") as HTMLElement | null;
       first?.focus();
       startMsg.error(
         placed
-          ? `Not started: the server refused a value (${items.map((fe) => fe.message.replace(/[.\s]+$/, "")).join("; ")}). Correct the highlighted field and press Start again.`
+          ? `Not started: the server refused a value (${messagesOf(e)}). Correct the highlighted field and press Start again.`
           : describeError(e, { 422: "Check the parameters and press Start again." }),
       );
       return;
@@ -562,12 +720,13 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       504: "The device's control runtime did not answer in time: check that it is running, then press Start again.",
     };
     startMsg.error(describeError(e, hints));
-    if (e.status === 404 || e.status === 409) void loadDevices().then(fillControllers);
+    if (e.status === 404 || e.status === 409) void loadDevices().then(fillControllers).then(() => loadPresets());
   }
 
   await Promise.all([loadPatients(""), loadDevices(), loadControllers()]);
   if (ctx.signal.aborted) return;
   fillControllers();
+  await loadPresets(null);
 }
 
 function readRaw(input: ParamInput): string | boolean {
