@@ -91,8 +91,8 @@ async def device_infos(bridge: BusBridge | None, controller: str) -> list[Device
     infos: list[DeviceInfo] = []
     for kind in spec.device_kinds:
         of_kind = [info for info in online if info.kind == kind]
-        if not of_kind and kind in KINDS:
-            of_kind = [nominal_info(kind)]
+        if not of_kind and kind in KINDS:  # built once per kind (a simulator model: not on the event loop)
+            of_kind = [await asyncio.to_thread(nominal_info, kind)]
         infos += of_kind
     return infos
 
