@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import AwareDatetime, BaseModel, ConfigDict, Field
+from pydantic import AwareDatetime, BaseModel, ConfigDict, Field, model_validator
 
 from backend.db.models import SESSION_STATUSES
 from backend.limits import Offset, RowId, Text
@@ -17,13 +17,22 @@ class SessionCreate(BaseModel):
     patient_id: RowId
     device_id: Text = Field(min_length=1, max_length=64)
     controller: Text = Field(min_length=1, max_length=64)
-    params: dict[str, Any] = Field(default_factory=dict)
+    params: dict[str, Any] = Field(default_factory=dict, description="With a preset: the values that differ "
+                                                                     "from the preset version's")
+    preset_id: RowId | None = Field(None, description="Start from this preset of the patient (its newest version)")
+    preset_version_id: RowId | None = Field(None, description="Start from this version of a preset of the patient")
     task: Text = Field("", max_length=500, description="what the patient is asked to do, in the clinic's words "
                                                      "(e.g. \"elbow flexion-extension with the healthy arm leading, "
                                                      "20 repetitions\")")
     supervision: Literal["local", "remote"] = Field(
         "remote", description="local: a therapist is at the device; remote: steered from the dashboard only "
                               "(the session pauses when the backend is gone for 5 s; docs/safety.md)")
+
+    @model_validator(mode="after")
+    def _one_preset(self) -> "SessionCreate":
+        if self.preset_id is not None and self.preset_version_id is not None:
+            raise ValueError("give preset_id (its newest version) or preset_version_id, not both")
+        return self
 
 
 class SessionFilter(BaseModel):
@@ -57,6 +66,9 @@ class SessionPublic(BaseModel):
     status: SessionStatus
     supervision: str
     task: str
+    preset_version_id: int | None = Field(description="The preset version the session started from, if any")
+    preset_id: int | None
+    preset_version: int | None = Field(description="That version's number within its preset")
     created_at: datetime
     started_at: datetime | None
     stopped_at: datetime | None

@@ -2,7 +2,7 @@
 address and its guard
 
 Revision ID: 0005
-Revises: 0003
+Revises: 0004
 Create Date: 2026-12-13
 
 The audit log is made append-only in the database itself: triggers refuse UPDATE and DELETE on every
@@ -17,7 +17,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision: str = "0005"
-down_revision: str | Sequence[str] | None = "0003"
+down_revision: str | Sequence[str] | None = "0004"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 
