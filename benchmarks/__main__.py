@@ -11,30 +11,7 @@ import time
 from pathlib import Path
 
 from benchmarks import closed_loop, controller_ticks, recording, runtime_timing, simulators
-
-
-def _postgres_database() -> str | None:
-    """A fresh database on the local server (REHAB_TEST_POSTGRES_URL), or None when it does not answer."""
-    import uuid
-
-    import psycopg
-
-    url = os.environ.get("REHAB_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:5432/test")
-    try:
-        with psycopg.connect(url, autocommit=True, connect_timeout=3) as conn:
-            name = f"rehab_bench_{uuid.uuid4().hex[:8]}"
-            conn.execute(f'CREATE DATABASE "{name}"')
-    except psycopg.OperationalError:
-        return None
-    return url.rsplit("/", 1)[0] + f"/{name}"
-
-
-def _drop(url: str) -> None:
-    import psycopg
-
-    admin = os.environ.get("REHAB_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:5432/test")
-    with psycopg.connect(admin, autocommit=True) as conn:
-        conn.execute(f'DROP DATABASE IF EXISTS "{url.rsplit("/", 1)[1]}" WITH (FORCE)')
+from benchmarks.clinic import drop_database, postgres_database
 
 
 def _print_table(result: dict, indent: int) -> None:
@@ -52,7 +29,7 @@ def _recording(quick: bool) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         print(f"recording {minutes:g} min at 500 Hz on SQLite…", flush=True)
         results["sqlite"] = recording.run(f"sqlite:///{tmp}/bench.db", minutes)
-    pg = _postgres_database()
+    pg = postgres_database()
     if pg is None:
         results["postgres"] = {"skipped": "PostgreSQL did not answer"}
         return results
@@ -60,7 +37,7 @@ def _recording(quick: bool) -> dict:
         print(f"recording {minutes:g} min at 500 Hz on PostgreSQL…", flush=True)
         results["postgres"] = recording.run(pg, minutes)
     finally:
-        _drop(pg)
+        drop_database(pg)
     return results
 
 
