@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks import closed_loop, controller_ticks, recording, runtime_timing, simulators
+from benchmarks import closed_loop, controller_ticks, recorder_load, recording, runtime_timing, simulators
 from benchmarks.clinic import drop_database, postgres_database
 
 
@@ -71,9 +71,15 @@ def _runtime_timing(quick: bool) -> dict:
     return runtime_timing.run(seconds=session_s)
 
 
+def _recorder_load(quick: bool) -> dict:
+    if quick:
+        return recorder_load.run(sessions=(1, 10), seconds=4.0, flat_out_sessions=10, flat_out_s=3.0)
+    return recorder_load.run(sessions=recorder_load.SESSIONS, seconds=25.0, flat_out_s=15.0)
+
+
 SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _simulators_paced,
             "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording,
-            "runtime_timing": _runtime_timing}
+            "runtime_timing": _runtime_timing, "recorder_load": _recorder_load}
 
 
 def main() -> int:
