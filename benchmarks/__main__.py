@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks import closed_loop, controller_ticks, recorder_load, recording, runtime_timing, simulators
+from benchmarks import closed_loop, controller_ticks, recorder_load, recording, review, runtime_timing, simulators
 from benchmarks.clinic import drop_database, postgres_database
 
 
@@ -77,9 +77,16 @@ def _recorder_load(quick: bool) -> dict:
     return recorder_load.run(sessions=recorder_load.SESSIONS, seconds=25.0, flat_out_s=15.0)
 
 
+def _review(quick: bool) -> dict:
+    if quick:
+        return review.run(minutes=1.0, repeats=2, export_s=2.0)
+    return review.run(minutes=30.0, repeats=3, export_s=10.0)
+
+
 SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _simulators_paced,
             "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording,
-            "runtime_timing": _runtime_timing, "recorder_load": _recorder_load}
+            "runtime_timing": _runtime_timing, "recorder_load": _recorder_load,
+            "review": _review}
 
 
 def main() -> int:
