@@ -10,7 +10,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks import closed_loop, controller_ticks, recorder_load, recording, review, runtime_timing, simulators
+from benchmarks import (
+    closed_loop,
+    controller_ticks,
+    recorder_load,
+    recording,
+    review,
+    runtime_timing,
+    session_list,
+    simulators,
+)
 from benchmarks.clinic import drop_database, postgres_database
 
 
@@ -83,10 +92,16 @@ def _review(quick: bool) -> dict:
     return review.run(minutes=30.0, repeats=3, export_s=10.0)
 
 
+def _session_list(quick: bool) -> dict:
+    if quick:
+        return session_list.run(sessions=session_list.SESSIONS, seconds=2.0, warmup_s=0.5)
+    return session_list.run(sessions=session_list.SESSIONS, seconds=15.0)
+
+
 SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _simulators_paced,
             "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording,
-            "runtime_timing": _runtime_timing, "recorder_load": _recorder_load,
-            "review": _review}
+            "runtime_timing": _runtime_timing, "recorder_load": _recorder_load, "review": _review,
+            "session_list": _session_list}
 
 
 def main() -> int:
