@@ -7,8 +7,9 @@ recorder leaves them. The clients sign in once through ``/api/v1/auth/login`` (o
 each keeps one connection, asking for one page of 50 after the other (a random page of the list, as
 people page through it) for ``seconds`` after a short warm-up.
 
-Figures: latency p50 / p99 / max, requests per second, errors, and the CPU of the server process and of
-the clients (this process: both share the machine's cores). Baseline in the same run: ``GET
+Figures: latency p50 / p99 / max, requests per second, errors, the CPU of the server process and of the
+clients (this process: both share the machine's cores), and the connections PostgreSQL accepted meanwhile
+(the app's pool keeps 5 and opens up to 10 more, each closed when it is returned to a full pool). Baseline in the same run: ``GET
 /api/v1/health`` (no token; one ``SELECT 1``) under the same load, and each endpoint asked by one client
 alone; ``vs_health`` is list / health at p50 and p99.
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import asyncio
 import random
+import ssl
 import time
 
 import numpy as np
@@ -68,14 +70,17 @@ def _seed(sessionmaker, sessions: int, patients: int) -> None:
         db.commit()
 
 
-async def _load(url: str, headers: dict, path_of, clients: int, seconds: float) -> dict:
-    """``clients`` clients, one connection each, asking one after the other for ``seconds``."""
+async def _load(url: str, headers: dict, path_of, clients: int, warmup_s: float, seconds: float,
+                at_start) -> dict:
+    """``clients`` clients, one keep-alive connection each, asking one request after the other: for
+    ``warmup_s`` (not counted: connections, caches, the server's pool), then ``at_start()`` and ``seconds``
+    measured."""
     import httpx
 
     latencies: list[float] = []
     errors = 0
 
-    async def client_loop(client: httpx.AsyncClient, stop_at: float) -> None:
+    async def client_loop(client: httpx.AsyncClient, stop_at: float, record: bool) -> None:
         nonlocal errors
         rng = random.Random()
         while time.monotonic() < stop_at:
@@ -85,60 +90,64 @@ async def _load(url: str, headers: dict, path_of, clients: int, seconds: float) 
                 ok = response.status_code == 200
             except httpx.HTTPError:
                 ok = False
-            latencies.append(time.perf_counter() - t0)
-            errors += 0 if ok else 1
+            if record:
+                latencies.append(time.perf_counter() - t0)
+                errors += 0 if ok else 1
 
     limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
-    pool = [httpx.AsyncClient(base_url=url, headers=headers, timeout=60.0, limits=limits) for _ in range(clients)]
+    tls = ssl.create_default_context()  # unused (plain HTTP), but each client would build its own: ~20 ms
+    pool = [httpx.AsyncClient(base_url=url, headers=headers, timeout=60.0, limits=limits, verify=tls)
+            for _ in range(clients)]
     try:
+        stop = time.monotonic() + warmup_s
+        await asyncio.gather(*(client_loop(c, stop, False) for c in pool))
+        started = at_start()
         t0 = time.monotonic()
-        await asyncio.gather(*(client_loop(c, t0 + seconds) for c in pool))
+        await asyncio.gather(*(client_loop(c, t0 + seconds, True) for c in pool))
         wall = time.monotonic() - t0
     finally:
         await asyncio.gather(*(c.aclose() for c in pool))
-    return {"latencies": latencies, "errors": errors, "wall_s": wall}
+    return {"latencies": latencies, "errors": errors, "wall_s": wall, "started": started}
 
 
-def _database_stats(url: str) -> tuple[int, float] | None:
-    """PostgreSQL's counters of the database: (connections opened, ms spent executing statements); None for
-    SQLite (it runs inside the server process)."""
+def _connections_opened(url: str) -> int | None:
+    """How many connections PostgreSQL has accepted for the database (``pg_stat_database.sessions``; a
+    connection that ends reports at once); None for SQLite (it runs inside the server process)."""
     if not url.startswith("postgresql"):
         return None
     import psycopg
 
     with psycopg.connect(url, autocommit=True) as conn:
-        conn.execute("SELECT pg_stat_clear_snapshot()")
-        sessions, active_ms = conn.execute("SELECT sessions, active_time FROM pg_stat_database "
-                                           "WHERE datname = current_database()").fetchone()
-    return int(sessions), float(active_ms)
+        return int(conn.execute("SELECT sessions FROM pg_stat_database WHERE datname = current_database()")
+                   .fetchone()[0])
 
 
 def _measure(server: clinic.Server, name: str, path_of, clients: int, seconds: float, warmup_s: float) -> dict:
     import os
 
-    asyncio.run(_load(server.url, server.headers, path_of, clients, warmup_s))  # connections, caches, the pool
-    database = _database_stats(server.database_url)
-    cpu_server, cpu_me = clinic.cpu_seconds(server.process.pid), clinic.cpu_seconds(os.getpid())
-    t0 = time.monotonic()
-    out = asyncio.run(_load(server.url, server.headers, path_of, clients, seconds))
-    wall = time.monotonic() - t0
-    cpu = {"server": clinic.cores(cpu_server, clinic.cpu_seconds(server.process.pid), wall),
-           "clients": clinic.cores(cpu_me, clinic.cpu_seconds(os.getpid()), wall)}
+    def at_start() -> tuple:
+        return (_connections_opened(server.database_url), clinic.cpu_seconds(server.process.pid),
+                clinic.cpu_seconds(os.getpid()))
+
+    out = asyncio.run(_load(server.url, server.headers, path_of, clients, warmup_s, seconds, at_start))
+    cpu_after = clinic.cpu_seconds(server.process.pid), clinic.cpu_seconds(os.getpid())
+    opened, cpu_server, cpu_me = out["started"]
+    wall = out["wall_s"]
+    cpu = {"server": clinic.cores(cpu_server, cpu_after[0], wall), "clients": clinic.cores(cpu_me, cpu_after[1], wall)}
     result = {"clients": clients, "requests": len(out["latencies"]), "errors": out["errors"],
-              "requests_per_s": round(len(out["latencies"]) / out["wall_s"], 1),
+              "requests_per_s": round(len(out["latencies"]) / wall, 1),
               **clinic.percentiles_ms(out["latencies"]), "cpu_cores": cpu}
-    if database is not None:
-        time.sleep(1.1)  # backends report their counters at most once a second
-        sessions, active_ms = _database_stats(server.database_url)
-        result["postgres"] = {"connections_opened": sessions - database[0],
-                              "busy_executing_per_s": round((active_ms - database[1]) / 1e3 / wall, 3)}
+    if opened is not None:
+        time.sleep(0.5)  # the pool's closed connections report as their backends exit
+        # minus this count's own connection
+        result["postgres_connections_opened"] = max(0, _connections_opened(server.database_url) - opened - 1)
     result.pop("count", None)
     _section(f"  {name}, {clients} client(s): p50 {result.get('p50_ms')} ms, p99 {result.get('p99_ms')} ms, "
              f"{result['requests_per_s']} req/s, {result['errors']} errors, cpu {result['cpu_cores']}")
     return result
 
 
-def _one(kind: str, sessions: int, seconds: float, clients: int, warmup_s: float) -> dict:
+def _one(kind: str, sessions: int, seconds: float, clients: int, warmup_s: float, one_client_s: float) -> dict:
     import httpx
 
     from backend.db import create_db_engine, create_session_factory
@@ -170,7 +179,7 @@ def _one(kind: str, sessions: int, seconds: float, clients: int, warmup_s: float
                             "page_bytes": len(check.content), "seconds": seconds}
             for name, path_of in (("list", list_path), ("health", health_path)):
                 _section(f"{kind}: GET {path_of(random.Random(0))} — one client, then {clients} for {seconds:g} s…")
-                result[f"{name}_one_client"] = _measure(server, name, path_of, 1, min(seconds, 3.0), warmup_s)
+                result[f"{name}_one_client"] = _measure(server, name, path_of, 1, one_client_s, warmup_s)
                 result[name] = _measure(server, name, path_of, clients, seconds, warmup_s)
             result["machine_load"] = clinic.machine_load()
             lst, health = result["list"], result["health"]
@@ -180,7 +189,12 @@ def _one(kind: str, sessions: int, seconds: float, clients: int, warmup_s: float
 
 
 def run(sessions: int = SESSIONS, seconds: float = 15.0, clients: int = CLIENTS,
-        databases: tuple[str, ...] = ("postgres",), warmup_s: float = WARMUP_S) -> dict:
-    """Each of ``databases`` with ``sessions`` sessions: the list, then health, ``clients`` at once for
-    ``seconds`` (each after ``warmup_s`` of the same load), and one client alone."""
-    return {kind: _one(kind, sessions, seconds, clients, warmup_s) for kind in databases}
+        databases: tuple[str, ...] = ("postgres",), warmup_s: float = WARMUP_S, one_client_s: float = 3.0) -> dict:
+    """Each of ``databases`` with ``sessions`` sessions: the list, then health, by one client alone for
+    ``one_client_s`` and by ``clients`` at once for ``seconds`` (each after ``warmup_s`` of the same load)."""
+    results = {}
+    for kind in databases:
+        began = time.monotonic()
+        results[kind] = _one(kind, sessions, seconds, clients, warmup_s, one_client_s)
+        results[kind]["duration_s"] = round(time.monotonic() - began, 1)
+    return results

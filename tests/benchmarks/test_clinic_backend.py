@@ -113,7 +113,7 @@ def test_session_list_quick_mode_reports_the_list_against_health():
         assert m["requests"] > 0 and m["errors"] == 0, m
         _ordered(m)
         _number(m["requests_per_s"], 1e-6)
-        assert m["postgres"]["connections_opened"] >= 0
+        assert m["postgres_connections_opened"] >= 0
         for cores in m["cpu_cores"].values():
             _number(cores, 0.0, 2.0 * (os.cpu_count() or 1))
     for q in ("p50", "p99"):
