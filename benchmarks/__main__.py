@@ -82,19 +82,19 @@ def _runtime_timing(quick: bool) -> dict:
 
 def _recorder_load(quick: bool) -> dict:
     if quick:
-        return recorder_load.run(sessions=(1, 10), seconds=4.0, flat_out_sessions=10, flat_out_s=3.0)
-    return recorder_load.run(sessions=recorder_load.SESSIONS, seconds=25.0, flat_out_s=15.0)
+        return recorder_load.run(sessions=(1, 10), seconds=4.0, flat_out_sessions=10, flat_out_s=2.0)
+    return recorder_load.run(sessions=recorder_load.SESSIONS, seconds=20.0, flat_out_s=15.0)
 
 
 def _review(quick: bool) -> dict:
     if quick:
-        return review.run(minutes=1.0, repeats=2, export_s=2.0)
+        return review.run(minutes=1.0, repeats=2, export_s=1.5)
     return review.run(minutes=30.0, repeats=3, export_s=10.0)
 
 
 def _session_list(quick: bool) -> dict:
     if quick:
-        return session_list.run(sessions=session_list.SESSIONS, seconds=2.0, warmup_s=0.5)
+        return session_list.run(sessions=session_list.SESSIONS, seconds=2.0, warmup_s=0.5, one_client_s=1.0)
     return session_list.run(sessions=session_list.SESSIONS, seconds=15.0)
 
 

@@ -10,26 +10,35 @@ to open WebSockets; none here).
 
 The columns are ``stiffness_mapping``'s (34 series, the widest controller of ``devices.protocol.columns``:
 more than the 24 channels the product names, so a harder load), with smooth signals and sensor noise.
-Sessions are paced in real time, each with its own phase (runtimes are not synchronised), for
-``seconds`` per step and N = 1, 5, 10, 20, 30 concurrent sessions.
+Sessions are paced in real time, their starts spread over one second (runtimes are not synchronised, so
+their chunks fall due at different moments), for ``seconds`` per step and N = 1, 5, 10, 20, 30
+concurrent sessions. The backend side is measured in this process; PostgreSQL's CPU is read from the
+backends serving the benchmark's database.
 
 Figures per N:
 - ``offered_samples_per_s`` (what the publisher put on the bus) and ``ingested_samples_per_s`` (what the
-  recorder committed), each the slope of its counter over the window after the first 2 s, so the recorder's
-  constant ~1 s chunking lag does not count as falling behind; ``ingest_vs_offered``;
-- ``backlog_s``: published − committed, in seconds of data of all sessions (max over the second half of the
-  window, at its end, and its growth in s of data per s); bounded when it stays under
-  ``BACKLOG_BOUND_S`` (one chunk waits up to ``FLUSH_AFTER_S`` + its write);
+  recorder committed), each the slope of its counter while every session publishes, after the first 2 s,
+  so the recorder's constant ~1 s chunking lag does not count as falling behind; ``ingest_vs_offered``;
+- ``backlog_s``: published − committed, in seconds of data of all sessions (max while every session
+  publishes, at the end, and its growth in s of data per s); bounded when it stays under
+  ``BACKLOG_BOUND_S`` (a chunk fills for 1 s, a partial one waits ``FLUSH_AFTER_S``, then its write);
 - ``drain_s``: after the publisher stops, until every published sample is committed;
-- ``keeps_up``: ingest ≥ 97 % of offered, backlog bounded, nothing lost and drained within
-  ``DRAIN_TIMEOUT_S``;
+- ``chunk_age_at_commit_s``: for each chunk committed while every session publishes, commit time − the
+  time its last batch was due at the publisher (one clock, CLOCK_MONOTONIC): p50 / p99 / max and growth;
+- ``keeps_up``: chunk age and backlog stay under ``BACKLOG_BOUND_S``, nothing was lost on the bus, and
+  every published sample is in the database within ``DRAIN_TIMEOUT_S`` of the publisher's end;
 - ``cpu_cores``: CPU seconds per wall second over the window: the backend side (this process: recorder
   thread, bus drain thread, Zenoh threads), the recorder and bus threads alone, the router, the
   publisher, and PostgreSQL's backends serving the database;
-- ``db_write_ms``: duration of each chunk transaction of the recorder (``Recorder._write``: the session row,
-  the chunk insert, the session update, commit) p50 / p99 / max;
+- ``chunk_write_ms``: duration of each chunk write of the recorder (``Recorder._write``: the session row,
+  packing the chunk — ``codec_baseline.encode_chunk_ms_per_chunk`` of it —, the insert, the session
+  update, commit) p50 / p99 / max;
 - ``vs_codec_baseline``: the backend side's CPU over the baseline measured in the same run: decoding the
   same messages and packing them into chunks (``encode_chunk``) without bus or database.
+
+Then ``flat_out``: ``GOAL_SESSIONS`` sessions' messages decoded and handed to the Recorder's inbox as fast
+as it takes them (no bus, no pacing): the sustained rate as a multiple of real time, i.e. how many such
+sessions the recorder alone could take on this machine at that moment.
 
 ``python -m benchmarks --only recorder_load [--quick]``.
 """
@@ -185,12 +194,17 @@ def _codec_baseline(controller: str, session_seconds: int = 20) -> dict:
         payloads.append(encode(TelemetryBatch(
             session_id="1", seq=k, t=((k * BATCH_SAMPLES + np.arange(BATCH_SAMPLES)) / RATE_HZ).tolist(),
             series={name: data[c, a:a + BATCH_SAMPLES].tolist() for c, name in enumerate(names)})))
-    c0 = time.process_time()
+    decode_s = encode_s = 0.0
     for i in range(0, len(payloads), per_chunk):
-        encode_chunk([decode(key, p) for p in payloads[i:i + per_chunk]], names)
-    cpu = (time.process_time() - c0) / session_seconds
+        c0 = time.process_time()
+        batches = [decode(key, p) for p in payloads[i:i + per_chunk]]
+        c1 = time.process_time()
+        encode_chunk(batches, names)
+        decode_s, encode_s = decode_s + c1 - c0, encode_s + time.process_time() - c1
     return {"what": "decode one session-second of telemetry messages and pack it into a chunk, no bus, no database",
-            "cpu_ms_per_session_second": round(cpu * 1e3, 3), "payload_bytes": len(payloads[0])}
+            "cpu_ms_per_session_second": round((decode_s + encode_s) / session_seconds * 1e3, 3),
+            "decode_ms_per_session_second": round(decode_s / session_seconds * 1e3, 3),
+            "encode_chunk_ms_per_chunk": round(encode_s / session_seconds * 1e3, 3), "payload_bytes": len(payloads[0])}
 
 
 def _flat_out(sessionmaker, controller: str, n: int, seconds: float) -> dict:
@@ -390,6 +404,7 @@ def run(sessions: tuple[int, ...] = SESSIONS, seconds: float = 30.0, controller:
     from benchmarks.runtime_timing import _wait_listening
     from devices.protocol.columns import column_names
 
+    began = time.monotonic()
     created = None
     if database_url is None:
         created = database_url = clinic.postgres_database()
@@ -438,6 +453,7 @@ def run(sessions: tuple[int, ...] = SESSIONS, seconds: float = 30.0, controller:
                 clinic.drop_database(created)
     kept = [n for n in sessions if results[f"{n}_sessions"]["keeps_up"]]
     results["most_sessions_kept_up"] = max(kept) if kept else 0
+    results["duration_s"] = round(time.monotonic() - began, 1)
     if GOAL_SESSIONS in sessions:
         results["meets_goal"] = results[f"{GOAL_SESSIONS}_sessions"]["keeps_up"]
     return results

@@ -217,4 +217,9 @@ def _one(kind: str, minutes: float, controller: str, repeats: int, export_s: flo
 
 def run(minutes: float = 30.0, controller: str = CONTROLLER, repeats: int = 5, export_s: float = 15.0,
         databases: tuple[str, ...] = ("postgres", "sqlite")) -> dict:
-    return {kind: _one(kind, minutes, controller, repeats, export_s) for kind in databases}
+    results = {}
+    for kind in databases:
+        began = time.monotonic()
+        results[kind] = _one(kind, minutes, controller, repeats, export_s)
+        results[kind]["duration_s"] = round(time.monotonic() - began, 1)
+    return results
