@@ -10,31 +10,17 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks import closed_loop, controller_ticks, recording, runtime_timing, simulators
-
-
-def _postgres_database() -> str | None:
-    """A fresh database on the local server (REHAB_TEST_POSTGRES_URL), or None when it does not answer."""
-    import uuid
-
-    import psycopg
-
-    url = os.environ.get("REHAB_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:5432/test")
-    try:
-        with psycopg.connect(url, autocommit=True, connect_timeout=3) as conn:
-            name = f"rehab_bench_{uuid.uuid4().hex[:8]}"
-            conn.execute(f'CREATE DATABASE "{name}"')
-    except psycopg.OperationalError:
-        return None
-    return url.rsplit("/", 1)[0] + f"/{name}"
-
-
-def _drop(url: str) -> None:
-    import psycopg
-
-    admin = os.environ.get("REHAB_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:5432/test")
-    with psycopg.connect(admin, autocommit=True) as conn:
-        conn.execute(f'DROP DATABASE IF EXISTS "{url.rsplit("/", 1)[1]}" WITH (FORCE)')
+from benchmarks import (
+    closed_loop,
+    controller_ticks,
+    recorder_load,
+    recording,
+    review,
+    runtime_timing,
+    session_list,
+    simulators,
+)
+from benchmarks.clinic import drop_database, postgres_database
 
 
 def _print_table(result: dict, indent: int) -> None:
@@ -52,7 +38,7 @@ def _recording(quick: bool) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         print(f"recording {minutes:g} min at 500 Hz on SQLite…", flush=True)
         results["sqlite"] = recording.run(f"sqlite:///{tmp}/bench.db", minutes)
-    pg = _postgres_database()
+    pg = postgres_database()
     if pg is None:
         results["postgres"] = {"skipped": "PostgreSQL did not answer"}
         return results
@@ -60,7 +46,7 @@ def _recording(quick: bool) -> dict:
         print(f"recording {minutes:g} min at 500 Hz on PostgreSQL…", flush=True)
         results["postgres"] = recording.run(pg, minutes)
     finally:
-        _drop(pg)
+        drop_database(pg)
     return results
 
 
@@ -94,9 +80,28 @@ def _runtime_timing(quick: bool) -> dict:
     return runtime_timing.run(seconds=session_s)
 
 
+def _recorder_load(quick: bool) -> dict:
+    if quick:
+        return recorder_load.run(sessions=(1, 10), seconds=4.0, flat_out_sessions=10, flat_out_s=2.0)
+    return recorder_load.run(sessions=recorder_load.SESSIONS, seconds=20.0, flat_out_s=15.0)
+
+
+def _review(quick: bool) -> dict:
+    if quick:
+        return review.run(minutes=1.0, repeats=2, export_s=1.5)
+    return review.run(minutes=30.0, repeats=3, export_s=10.0)
+
+
+def _session_list(quick: bool) -> dict:
+    if quick:
+        return session_list.run(sessions=session_list.SESSIONS, seconds=2.0, warmup_s=0.5, one_client_s=1.0)
+    return session_list.run(sessions=session_list.SESSIONS, seconds=15.0)
+
+
 SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _simulators_paced,
             "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording,
-            "runtime_timing": _runtime_timing}
+            "runtime_timing": _runtime_timing, "recorder_load": _recorder_load, "review": _review,
+            "session_list": _session_list}
 
 
 def main() -> int:
