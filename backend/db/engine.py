@@ -40,7 +40,9 @@ def create_db_engine(url: str, **kwargs: Any) -> Engine:
 
     SQLite: foreign keys on, WAL journal (file databases), usable from FastAPI's thread pool
     (``check_same_thread=False``), the file's folder created if missing; ``sqlite://`` (memory) shares one
-    connection. PostgreSQL: ``postgresql://`` means psycopg 3, connections are pinged before use.
+    connection. PostgreSQL: ``postgresql://`` means psycopg 3, connections are pinged before use, and the
+    pool keeps up to 40 (another 10 on demand for the recorder and the bus): FastAPI runs sync routes on 40
+    threads, and a connection opened and closed per request under load costs more than the request.
     Keyword arguments go to :func:`sqlalchemy.create_engine` and win over these defaults.
     """
     sa_url = make_url(normalize_url(url))
@@ -56,7 +58,9 @@ def create_db_engine(url: str, **kwargs: Any) -> Engine:
         engine = create_engine(sa_url, **options)
         event.listen(engine, "connect", lambda conn, rec: _sqlite_pragmas(conn, rec, wal=not memory))
         return engine
-    options = {"pool_pre_ping": True, **kwargs}
+    options: dict[str, Any] = {"pool_pre_ping": True, **kwargs}
+    if "poolclass" not in kwargs:  # a caller's NullPool (e.g.) takes no size
+        options = {"pool_size": 40, "max_overflow": 10, **options}
     return create_engine(sa_url, **options)
 
 

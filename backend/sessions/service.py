@@ -12,7 +12,7 @@ import asyncio
 from typing import Any
 
 from sqlalchemy import func, select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, defer, selectinload
 
 from backend.audit.service import record
 from backend.calibrations.store import latest_mvc
@@ -192,6 +192,8 @@ async def stop(db: Session, bridge: BusBridge, user: User, session: TherapySessi
 
 
 def list_sessions(db: Session, filters: SessionFilter) -> tuple[list[TherapySession], int]:
+    """One page, newest first. The page's patients and preset versions come in one query each (not one per
+    session), and the summaries, which the list does not show, stay in the database."""
     query = select(TherapySession)
     if filters.patient_id is not None:
         query = query.where(TherapySession.patient_id == filters.patient_id)
@@ -205,8 +207,11 @@ def list_sessions(db: Session, filters: SessionFilter) -> tuple[list[TherapySess
         query = query.where(TherapySession.created_at >= filters.created_from)
     if filters.created_to is not None:
         query = query.where(TherapySession.created_at < filters.created_to)
-    total = db.scalar(select(func.count()).select_from(query.subquery())) or 0
-    rows = db.scalars(query.order_by(TherapySession.id.desc()).offset(filters.offset).limit(filters.limit)).all()
+    total = db.scalar(query.with_only_columns(func.count(TherapySession.id))) or 0
+    page = (query.order_by(TherapySession.id.desc()).offset(filters.offset).limit(filters.limit)
+            .options(selectinload(TherapySession.patient), selectinload(TherapySession.preset_version),
+                     defer(TherapySession.summary)))
+    rows = db.scalars(page).all()
     return list(rows), total
 
 

@@ -72,3 +72,35 @@ def test_bad_filters_are_422_naming_the_parameter(app_client: TestClient, auth_h
     r = app_client.get("/api/v1/sessions", params=params, headers=auth_headers(app_client, "clinician"))
     assert r.status_code == 422
     assert r.json()["detail"] == detail
+
+
+def test_a_page_costs_the_same_few_queries_however_many_patients_it_shows(app_client: TestClient, auth_headers,
+                                                                           db_session, demo_clinic) -> None:
+    """No query per row: the page's patients and preset versions are loaded together."""
+    from sqlalchemy import event
+
+    from backend.patients.schemas import PatientCreate
+    from backend.patients.service import create_patient
+
+    for i in range(20):
+        patient = create_patient(db_session, PatientCreate(code=f"Q-{i:04d}", full_name=f"Q {i}", height_m=1.7,
+                                                           mass_kg=70, forearm_length_m=0.45, affected_side="left"),
+                                 None)
+        db_session.add(TherapySession(patient_id=patient.id, device_id="pvsed-1", controller="tpi",
+                                      status="stopped", created_by_id=demo_clinic.users["therapist"],
+                                      summary={"mean_deviation_rad": 0.1}))
+    db_session.commit()
+    headers = auth_headers(app_client, "clinician")
+    engine = app_client.app.state.engine
+    statements: list[str] = []
+    listener = lambda *args: statements.append(args[2])  # noqa: E731  (conn, cursor, statement, …)
+    event.listen(engine, "before_cursor_execute", listener)
+    try:
+        r = app_client.get("/api/v1/sessions", params={"limit": 50}, headers=headers)
+    finally:
+        event.remove(engine, "before_cursor_execute", listener)
+    assert r.status_code == 200 and len(r.json()["items"]) == 20
+    assert {s["patient_code"] for s in r.json()["items"]} == {f"Q-{i:04d}" for i in range(20)}
+    on_sessions = [s for s in statements if "sessions" in s and "summary" in s]
+    assert on_sessions == []  # the summaries are not read for a list
+    assert len(statements) <= 6, statements  # the user, the revocation check, the count, the page, patients
