@@ -9,8 +9,8 @@ from fastapi import APIRouter, HTTPException, Query, status
 from backend.audit import record
 from backend.deps import ClinicianUser, CurrentUser, DbSession
 from backend.limits import NulFree, Offset, RowId
-from backend.patients import service
-from backend.patients.schemas import PatientCreate, PatientOut, PatientPage, PatientUpdate
+from backend.patients import progress, service
+from backend.patients.schemas import PatientCreate, PatientOut, PatientPage, PatientProgress, PatientUpdate
 
 router = APIRouter(prefix="/patients", tags=["patients"])
 
@@ -60,3 +60,17 @@ def update_patient(patient_id: RowId, body: PatientUpdate, db: DbSession, user: 
     except service.InvalidPatient as exc:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(exc)) from None
     return PatientOut.model_validate(patient)
+
+
+@router.get("/{patient_id}/progress", response_model=PatientProgress, responses=_NOT_FOUND)
+def get_progress(
+    patient_id: RowId,
+    db: DbSession,
+    _user: CurrentUser,
+    offset: Annotated[Offset, Query(description="Skip this many of the newest ended sessions")] = 0,
+    limit: Annotated[int, Query(ge=1, le=500, description="At most this many sessions")] = 200,
+) -> PatientProgress:
+    """The patient's ended sessions (stopped, faulted, interrupted) with the summary numbers the progress
+    charts plot, oldest first: the newest ``limit`` after skipping the ``offset`` newest."""
+    service.get_patient_or_404(db, patient_id)
+    return progress.progress(db, patient_id, offset=offset, limit=limit)

@@ -101,3 +101,43 @@ class PatientOut(BaseModel):
 class PatientPage(BaseModel):
     items: list[PatientOut]
     total: int
+
+
+EndedStatus = Literal["stopped", "faulted", "interrupted"]
+
+
+class ProgressSummary(BaseModel):
+    """The numbers of a session's summary that the progress charts plot, as ``controllers.simulate.summary``
+    computes them (SI; lists per joint in joint order, or per task axis x, y; null: not measured)."""
+
+    mean_abs_error: list[float | None] = Field(description="Mean |q_ref − q| per joint, rad")
+    mean_abs_error_xy: list[float | None] | None = Field(
+        description="Mean handle error |x_ref − x|, |y_ref − y|, m (2-DOF devices; null on the 1-DOF elbow)")
+    mean_stiffness: list[float | None] = Field(description="Mean applied stiffness K per joint or axis, in "
+                                                           "stiffness_unit")
+    mean_stiffness_ref: list[float | None] = Field(description="Mean reference stiffness K_d per joint or axis, "
+                                                               "in stiffness_unit")
+    patient_in_charge_share: float | None = Field(description="Share of the session in patient-in-charge, 0…1")
+    range_of_motion: list[float | None] = Field(description="max q − min q per joint, rad")
+
+
+class ProgressSession(BaseModel):
+    """One ended session of the patient on the progress charts."""
+
+    id: int
+    started_at: datetime = Field(description="When it started (when it was created, for a session never started)")
+    stopped_at: datetime | None
+    duration_s: float | None = Field(description="From start to stop, s (else the recording's length)")
+    status: EndedStatus
+    controller: str
+    device_id: str
+    stiffness_unit: str = Field(description="Unit of the controller's stiffness columns (devices.protocol.columns)")
+    summary: ProgressSummary | None = Field(description="null: no summary was computed for this session")
+
+
+class PatientProgress(BaseModel):
+    """The patient's ended sessions, oldest first: the newest ``limit`` after skipping the ``offset`` newest."""
+
+    patient_id: int
+    items: list[ProgressSession]
+    total: int = Field(description="Every ended session of the patient")
