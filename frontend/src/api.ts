@@ -9,6 +9,7 @@ import type {
   Page,
   Patient,
   PatientCreate,
+  PatientProgress,
   Preset,
   PresetCreate,
   PresetVersion,
@@ -377,6 +378,10 @@ export class ApiClient {
   }
   createPatient(p: PatientCreate): Promise<Patient> {
     return this.request("POST", "/patients", { json: p });
+  }
+  /** The patient's ended sessions with their summary numbers, oldest first (the newest `limit`). */
+  getPatientProgress(id: number, q: { offset?: number; limit?: number } = {}, signal?: AbortSignal): Promise<PatientProgress> {
+    return this.request("GET", `/patients/${encodeURIComponent(id)}/progress`, { query: q, signal });
   }
   listCalibrations(patientId: number, signal?: AbortSignal): Promise<Calibration[]> {
     return this.request("GET", `/patients/${encodeURIComponent(patientId)}/calibrations`, { signal });

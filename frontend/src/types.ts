@@ -289,3 +289,39 @@ export interface PresetCreate {
   params: Record<string, unknown>;
   note?: string;
 }
+
+/** The summary numbers a progress chart plots (SI, as ``controllers.simulate.summary`` computes them; null: not measured). */
+export interface ProgressSummary {
+  /** Mean |q_ref − q| per joint, rad. */
+  mean_abs_error: Array<number | null>;
+  /** Mean handle error per task axis x, y, m (2-DOF devices; null on the 1-DOF elbow). */
+  mean_abs_error_xy: Array<number | null> | null;
+  /** Mean applied (K) and reference (K_d) stiffness per joint or axis, in the session's `stiffness_unit`. */
+  mean_stiffness: Array<number | null>;
+  mean_stiffness_ref: Array<number | null>;
+  /** Share of the session in patient-in-charge, 0…1. */
+  patient_in_charge_share: number | null;
+  /** max q − min q per joint, rad. */
+  range_of_motion: Array<number | null>;
+}
+
+/** One ended session of a patient (``GET /patients/{id}/progress``). */
+export interface ProgressSession {
+  id: number;
+  started_at: string;
+  stopped_at: string | null;
+  duration_s: number | null;
+  status: "stopped" | "faulted" | "interrupted" | string;
+  controller: string;
+  device_id: string;
+  stiffness_unit: string;
+  /** null: no summary was computed for this session. */
+  summary: ProgressSummary | null;
+}
+
+/** A patient's ended sessions, oldest first (the newest `limit` of `total`). */
+export interface PatientProgress {
+  patient_id: number;
+  items: ProgressSession[];
+  total: number;
+}

@@ -5,6 +5,7 @@ import { facts, pager, SESSION_HEADERS, sessionRows, table } from "../ui";
 import { fmt, formatDateTime } from "../units";
 import { calibrationSection } from "./calibration";
 import { presetsSection } from "./presets";
+import { progressSection } from "./progress";
 
 const LIMIT = 20;
 
@@ -65,6 +66,7 @@ export async function patientPage(root: HTMLElement, ctx: PageContext): Promise<
       ),
       patient.notes ? h("div", { class: "notes" }, h("h3", null, "Notes"), h("p", null, patient.notes)) : null,
     ),
+    progressSection(patient, ctx),
     calibrationSection(patient, ctx),
     presetsSection(patient, ctx),
     h("section", { "aria-labelledby": "pt-sessions" }, h("h2", { id: "pt-sessions" }, "Session history"), histMsg.el, hist),
