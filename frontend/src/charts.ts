@@ -196,8 +196,20 @@ export class SessionCharts {
   }
 
   private width(): number {
+    if (this.fixedWidth !== null) return this.fixedWidth;
     const w = this.el.clientWidth || this.el.parentElement?.clientWidth || 800;
     return Math.max(280, Math.floor(w) - 2);
+  }
+
+  private fixedWidth: number | null = null;
+  /**
+   * Draw the charts `w` CSS pixels wide whatever their container (for printing: the page's width on paper),
+   * or follow the container again with null.
+   */
+  setFixedWidth(w: number | null): void {
+    this.fixedWidth = w === null ? null : Math.max(280, Math.floor(w));
+    this.el.style.width = this.fixedWidth === null ? "" : `${this.fixedWidth + 2}px`;
+    this.resize();
   }
 
   private lastWidth = 0;
@@ -259,11 +271,14 @@ export class SessionCharts {
     const dpr = devicePixelRatio || 1;
     const left = p.bbox.left / dpr;
     const width = p.bbox.width / dpr;
-    this.band.style.marginLeft = `${left}px`;
-    this.band.style.width = `${width}px`;
+    // in % of the charts' width, so that the band stays over the plot when a print stylesheet scales the charts
+    const total = p.width || width + left;
+    this.band.style.marginLeft = `${((left / total) * 100).toFixed(3)}%`;
+    this.band.style.width = `${((width / total) * 100).toFixed(3)}%`;
     const xMin = p.scales.x.min ?? 0;
     const xMax = p.scales.x.max ?? 1;
     const blocks = layoutModeBand(this.segments, xMin, xMax, width);
+    const pct = (px: number) => `${((px / width) * 100).toFixed(3)}%`;
     setChildren(
       this.bandInner,
       blocks.map((b) =>
@@ -271,7 +286,7 @@ export class SessionCharts {
           "div",
           {
             class: `mode-block mode-${b.mode.key}${b.transition ? " transition" : ""}`,
-            style: `left:${b.left.toFixed(1)}px;width:${b.width.toFixed(1)}px;background:${b.mode.color}`,
+            style: `left:${pct(b.left)};width:${pct(b.width)};background:${b.mode.color}`,
             title: b.title,
             "data-mode": b.mode.key,
           },

@@ -13,6 +13,8 @@ import { facts, statusBadge, table } from "../ui";
 import { formatDateTime, formatDuration, formatSessionTime, sessionDurationSeconds } from "../units";
 
 export const LIVE_WINDOW_S = 20;
+/** Width of the review's charts on paper (CSS px): A4 portrait inside the print stylesheet's 12 mm margins. */
+const PRINT_CHART_WIDTH = 680;
 const MAX_EVENTS_SHOWN = 200;
 
 export async function sessionPage(root: HTMLElement, ctx: PageContext): Promise<void> {
@@ -591,6 +593,14 @@ async function renderReview(
         : null;
 
   const chartsBox = h("div", null);
+  const printedAt = h("span", null);
+  const reportHead = h(
+    "div",
+    { class: "print-only report-head", testid: "report-head" },
+    h("strong", null, "Therapy session report"),
+    " · ",
+    printedAt,
+  );
   const modeSummary = h("dl", { class: "facts mode-shares", testid: "mode-shares" });
   const modeEl = h("div", { class: "current-mode", testid: "current-mode", "data-mode": "" }, "—");
 
@@ -599,6 +609,7 @@ async function renderReview(
     h(
       "div",
       { class: "session-review" },
+      reportHead,
       sessionHeading(session, ctl, statusEl),
       banner,
       h(
@@ -629,6 +640,7 @@ async function renderReview(
             { class: "actions" },
             h("a", { class: "btn", href: `/sessions/new?patient_id=${session.patient_id}` }, "New session for this patient"),
             exportButton(ctx, session.id, `session-${session.id}-${session.patient_code}.csv`),
+            h("button", { type: "button", class: "btn", testid: "session-print", onclick: () => window.print() }, "Print report"),
           ),
         ),
         summaryCard(ctx, session, ctl),
@@ -658,6 +670,26 @@ async function renderReview(
     ),
   );
 
+  // Printing: the report says when it was printed, and the charts are drawn at the paper's width.
+  let charts: SessionCharts | null = null;
+  const forPrint = (printing: boolean) => {
+    if (printing) printedAt.textContent = `printed ${formatDateTime(new Date().toISOString())}`;
+    charts?.setFixedWidth(printing ? PRINT_CHART_WIDTH : null);
+  };
+  const beforePrint = () => forPrint(true);
+  const afterPrint = () => forPrint(false);
+  window.addEventListener("beforeprint", beforePrint);
+  window.addEventListener("afterprint", afterPrint);
+  const printMedia = typeof window.matchMedia === "function" ? window.matchMedia("print") : null;
+  const onPrintMedia = (e: MediaQueryListEvent) => forPrint(e.matches);
+  printMedia?.addEventListener("change", onPrintMedia);
+  ctx.onCleanup(() => {
+    window.removeEventListener("beforeprint", beforePrint);
+    window.removeEventListener("afterprint", afterPrint);
+    printMedia?.removeEventListener("change", onPrintMedia);
+  });
+  printedAt.textContent = `printed ${formatDateTime(new Date().toISOString())}`;
+
   if (!telemetry.ok) {
     setChildren(chartsBox, h("div", { class: "msg msg-error", role: "alert" }, `Could not load the recorded data. ${describeError(telemetry.e)}`));
     return;
@@ -673,15 +705,17 @@ async function renderReview(
     Object.keys(tel.series ?? {}),
     paramUnits(ctl?.params_schema),
   );
-  const charts = new SessionCharts({ live: false, layout });
-  ctx.onCleanup(() => charts.destroy());
-  setChildren(chartsBox, charts.el);
-  charts.setOrigin(tel.t[0]);
-  charts.mount();
-  charts.update(tel.t, (name) => tel.series?.[name]);
+  const review = new SessionCharts({ live: false, layout });
+  charts = review;
+  ctx.onCleanup(() => review.destroy());
+  setChildren(chartsBox, review.el);
+  review.setOrigin(tel.t[0]);
+  if (printMedia?.matches) review.setFixedWidth(PRINT_CHART_WIDTH);
+  review.mount();
+  review.update(tel.t, (name) => tel.series?.[name]);
   const mode = tel.series?.mode;
   if (mode?.length) setModeDisplay(modeEl, modeInfo(mode[mode.length - 1]));
-  const shares = modeShares(charts.modeSegments);
+  const shares = modeShares(review.modeSegments);
   setChildren(
     modeSummary,
     MODES.map((m) =>
