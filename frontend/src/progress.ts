@@ -113,6 +113,17 @@ interface SeriesSpec {
   controller: string;
   dash?: number[];
   hollow: boolean;
+  /** A lighter shade of the controller's colour (the y axis of a 2-DOF stiffness). */
+  light?: boolean;
+}
+
+/** `hex` (#rrggbb) mixed with white: the lighter shade of a controller's colour. */
+export function lighter(hex: string, amount = 0.45): string {
+  const m = /^#([0-9a-f]{6})$/i.exec(hex);
+  if (!m) return hex;
+  const n = parseInt(m[1], 16);
+  const mix = (c: number) => Math.round(c + (255 - c) * amount).toString(16).padStart(2, "0");
+  return `#${mix(n >> 16)}${mix((n >> 8) & 255)}${mix(n & 255)}`;
 }
 
 /** Collects one chart's series: `add` puts a session's value on the series `key` (made on first use). */
@@ -139,7 +150,10 @@ class ChartBuilder {
 
   build(testid: string, title: string, unit: string, decimals: number, range?: [number, number]): ProgressChart | null {
     const series = this.specs
-      .map((s) => ({ label: s.label, controller: s.controller, color: this.colorOf(s.controller), dash: s.dash, hollow: s.hollow, values: this.data.get(s.key)! }))
+      .map((s) => {
+        const color = this.colorOf(s.controller);
+        return { label: s.label, controller: s.controller, color: s.light ? lighter(color) : color, dash: s.dash, hollow: s.hollow, values: this.data.get(s.key)! };
+      })
       .filter((s) => s.values.some((v) => v !== null));
     if (!series.length) return null;
     return {
@@ -156,7 +170,7 @@ class ChartBuilder {
 
 /**
  * The charts of a patient's ended sessions: mean deviation (° for a joint angle, mm for a 2-DOF handle), mean
- * stiffness per controller (applied K solid, reference K_d dashed, in the controller's unit), the share in
+ * stiffness per controller (applied K solid, reference K_d dashed and hollow, in the controller's unit), the share in
  * patient-in-charge (%) and the range of motion (°). Sessions without a start time are left out; a value that
  * is missing stays a gap; a chart without any value is left out.
  */
@@ -214,9 +228,10 @@ export function progressView(items: readonly ProgressSession[]): ProgressView {
     const kd = sum.mean_stiffness_ref ?? [];
     const axes = Math.max(k.length, kd.length);
     const axisName = (j: number) => (axes > 1 ? ` ${AXES[j] ?? j}` : "");
-    for (let j = 0; j < axes; j++) st.chart.add({ key: `K:${j}`, label: `K${axisName(j)} (applied)`, controller: ctl, hollow: j > 0 }, i, s.id, num(k[j]));
+    // applied: solid line, filled points; reference: dashed line, hollow points; the y axis in a lighter shade
+    for (let j = 0; j < axes; j++) st.chart.add({ key: `K:${j}`, label: `K${axisName(j)} (applied)`, controller: ctl, hollow: false, light: j > 0 }, i, s.id, num(k[j]));
     for (let j = 0; j < axes; j++)
-      st.chart.add({ key: `Kd:${j}`, label: `K_d${axisName(j)} (reference)`, controller: ctl, dash: [5, 4], hollow: j > 0 }, i, s.id, num(kd[j]));
+      st.chart.add({ key: `Kd:${j}`, label: `K_d${axisName(j)} (reference)`, controller: ctl, dash: [5, 4], hollow: true, light: j > 0 }, i, s.id, num(kd[j]));
     const share = num(sum.patient_in_charge_share);
     pic.add({ key: ctl, label, controller: ctl, hollow: false }, i, s.id, share === null ? null : share * 100);
     const joints = jointNames(sum.range_of_motion?.length ?? 0);

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { jointNames, pointLabel, progressRows, progressView, valueText, xRange, yRange } from "../src/progress";
+import { jointNames, lighter, pointLabel, progressRows, progressView, valueText, xRange, yRange } from "../src/progress";
 import type { ProgressSession, ProgressSummary } from "../src/types";
 
 const DEG = Math.PI / 180;
@@ -95,6 +95,13 @@ describe("progressView", () => {
     expect(ppc.unit).toBe("N·m");
     expect(ppc.series.map((s) => s.label)).toEqual(["K x (applied)", "K y (applied)", "K_d x (reference)", "K_d y (reference)"]);
     expect(ppc.series[1].values).toEqual([null, 42]);
+    expect(ppc.series.map((s) => [s.hollow, s.color === ppc.series[0].color])).toEqual([
+      [false, true],
+      [false, false], // y: a lighter shade
+      [true, true],
+      [true, false],
+    ]);
+    expect(ppc.series[1].color).toBe(lighter(ppc.series[0].color));
   });
 
   it("shows patient-in-charge in % on a fixed 0–100 scale and the range of motion per joint in degrees", () => {
@@ -155,6 +162,8 @@ describe("ranges and labels", () => {
     expect(valueText(12.345, 1, "°")).toBe("12.3°");
     expect(valueText(4, 1, "mm")).toBe("4.0 mm");
     expect(valueText(null, 1, "mm")).toBe("—");
+    expect(lighter("#000000", 0.5)).toBe("#808080");
+    expect(lighter("not a colour")).toBe("not a colour");
     expect(pointLabel(session(12, 2))).toMatch(/^#12 · .*2026.* · TPI$/);
   });
 

@@ -65,7 +65,7 @@ class ProgressCharts {
       },
       axes: [
         { stroke: "#4b5563", grid: { stroke: "#e5e7eb" }, ticks: { stroke: "#d1d5db" } },
-        { label: c.unit, stroke: "#4b5563", size: 56, labelSize: 18, grid: { stroke: "#eef0f3" }, ticks: { stroke: "#d1d5db" } },
+        { label: c.unit === "°" ? "degrees" : c.unit, stroke: "#4b5563", size: 56, labelSize: 18, grid: { stroke: "#eef0f3" }, ticks: { stroke: "#d1d5db" } },
       ],
       series: [
         { label: "Session", value: (_u, _v, _si, idx) => (idx === null || idx === undefined || !view.sessions[idx] ? "—" : pointLabel(view.sessions[idx])) },
