@@ -43,7 +43,7 @@ export interface ProgressView {
   sessions: ProgressSession[];
   charts: ProgressChart[];
   controllers: ControllerStyle[];
-  /** The x range to show (padded; a single session gets a day either side). */
+  /** The x range to show (padded; a single session gets an hour either side). */
   xRange: [number, number];
 }
 
@@ -95,7 +95,7 @@ export function yRange(values: Iterable<number | null>): [number, number] {
   return [lo, hi];
 }
 
-/** The x range: the sessions' span with 5 % either side, at least half a day. */
+/** The x range: the sessions' span with 5 % either side, at least an hour. */
 export function xRange(x: readonly number[]): [number, number] {
   if (!x.length) {
     const now = Date.now() / 1000;
@@ -103,7 +103,7 @@ export function xRange(x: readonly number[]): [number, number] {
   }
   const lo = x[0];
   const hi = x[x.length - 1];
-  const pad = Math.max((hi - lo) * 0.05, 43200);
+  const pad = Math.max((hi - lo) * 0.05, 3600);
   return [lo - pad, hi + pad];
 }
 

@@ -142,8 +142,8 @@ describe("progressView", () => {
 });
 
 describe("ranges and labels", () => {
-  it("pads the time axis, a single session by half a day either side", () => {
-    expect(xRange([1000])).toEqual([1000 - 43200, 1000 + 43200]);
+  it("pads the time axis, a single session by an hour either side", () => {
+    expect(xRange([1000])).toEqual([1000 - 3600, 1000 + 3600]);
     const [lo, hi] = xRange([0, 100 * 86400]);
     expect(lo).toBeCloseTo(-5 * 86400);
     expect(hi).toBeCloseTo(105 * 86400);
