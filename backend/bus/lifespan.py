@@ -25,6 +25,12 @@ log = logging.getLogger("backend.bus")
 RECONCILE_AFTER_S = 2.0
 
 
+def _device_model(bridge: BusBridge, device_id: str) -> dict | None:
+    """A device's ``info.model`` (its arm's link lengths, …) for the 3D view, None when it does not answer."""
+    info = bridge.device_info(device_id, timeout=1.0)
+    return dict(info.model) if info is not None else None
+
+
 @asynccontextmanager
 async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
@@ -48,7 +54,8 @@ async def bus_lifespan(app: FastAPI) -> AsyncIterator[None]:
     reconcile = threading.Timer(RECONCILE_AFTER_S, recorder.submit_reconcile)
     reconcile.daemon = True
     reconcile.start()
-    viewer = ViewerService(settings.viewer_port) if settings.viewer_enabled else None
+    viewer = (ViewerService(settings.viewer_port, app.state.sessionmaker, functools.partial(_device_model, bridge))
+              if settings.viewer_enabled else None)
     bridge.add_telemetry_sink(recorder.submit_batch)
     bridge.add_telemetry_sink(hub.publish_batch)
     bridge.add_event_sink(recorder.submit_event)

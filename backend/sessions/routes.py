@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Iterator
 from typing import Annotated, Any
 
@@ -20,6 +21,8 @@ from backend.sessions import service, telemetry
 from backend.sessions.schemas import (
     EventPublic,
     ModeChange,
+    ReplayFrame,
+    ReplaySeek,
     SessionCreate,
     SessionFilter,
     SessionList,
@@ -28,7 +31,8 @@ from backend.sessions.schemas import (
     ViewerLink,
 )
 from backend.sessions.service import SessionError
-from backend.viewer.routes import create_ticket, viewer_url
+from backend.viewer.routes import create_ticket, new_viewer_key, viewer_url
+from backend.viewer.service import ViewerError
 from devices.protocol import RuntimeRequest
 from devices.protocol.recording import write_preamble, write_rows
 
@@ -200,7 +204,28 @@ def get_events(session_id: RowId, db: DbSession, _user: CurrentUser) -> list[Eve
 def get_viewer(session_id: RowId, request: Request, db: DbSession, user: CurrentUser,
                settings: SettingsDep) -> ViewerLink:
     _get(db, session_id)
-    return ViewerLink(url=viewer_url(request, create_ticket(settings.secret_key, user.id, session_id)))
+    key = new_viewer_key()
+    return ViewerLink(url=viewer_url(request, create_ticket(settings.secret_key, user.id, session_id, key)), viewer=key)
+
+
+@router.put("/{session_id}/viewer/replay", response_model=ReplayFrame,
+            responses={404: {"description": "Unknown session, or no such viewer of it connected"},
+                       409: {"description": "The session is live, or has no recorded telemetry"},
+                       503: {"description": "The 3D viewer is not running"}})
+def replay_viewer(session_id: RowId, body: ReplaySeek, request: Request, db: DbSession,
+                  user: CurrentUser) -> ReplayFrame:
+    """Move an ended session's 3D view (the viewer with this key, opened by this user) to the recorded state
+    at ``t``: the arm, its reference, stiffness and mode at that sample and the hand's trail up to it."""
+    _get(db, session_id)
+    viewer = getattr(request.app.state, "viewer", None)
+    if viewer is None:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, "The 3D viewer is not running")
+    try:
+        t, duration, sample = viewer.seek(str(session_id), body.viewer, str(user.id), body.t)
+    except ViewerError as exc:
+        raise HTTPException(exc.status_code, exc.detail) from None
+    return ReplayFrame(t=t, duration=duration,
+                       values={k: (v if math.isfinite(v) else None) for k, v in sample.items()})
 
 
 @router.websocket("/{session_id}/live")

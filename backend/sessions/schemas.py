@@ -102,3 +102,18 @@ class EventPublic(BaseModel):
 
 class ViewerLink(BaseModel):
     url: str
+    viewer: str = Field(description="This page's viewer key: the replay slider of an ended session moves this "
+                                    "viewer's scene with it (PUT …/viewer/replay)")
+
+
+class ReplaySeek(BaseModel):
+    viewer: Text = Field(min_length=1, max_length=64, description="The key GET …/viewer returned with the URL")
+    t: float = Field(ge=0, le=1e7, description="Time from the recording's first sample (s); past the end "
+                                               "shows the last sample")
+
+
+class ReplayFrame(BaseModel):
+    t: float = Field(description="Time of the sample the viewer now shows, from the recording's first sample (s)")
+    duration: float = Field(description="Time of the recording's last sample (s)")
+    values: dict[str, float | None] = Field(description="That sample's columns (docs/recording-format.md); "
+                                                        "null where not recorded")
