@@ -42,6 +42,7 @@ REFERENCE_COLOUR = (60, 110, 230)
 TRAIL_COLOUR = (70, 70, 80)
 BOUND_COLOUR = (150, 90, 200)
 JOINT_COLOUR = (85, 85, 95)
+PVSED_STIFFNESS = StiffnessRange((PVSED_STIFFNESS_RANGE[0],), (PVSED_STIFFNESS_RANGE[1],), "N·m/rad")
 NO_SEGMENTS = np.zeros((1, 2, 3))  # viser wants at least one segment: a zero-length one draws nothing
 
 
@@ -86,7 +87,7 @@ class ElbowScene:
             self.forearm.wxyz, self.forearm.position = forearm_pose(theta)
             self.link.wxyz, self.link.position = forearm_pose(theta, offset_y=-0.05)
         if math.isfinite(stiffness):
-            share = StiffnessRange((PVSED_STIFFNESS_RANGE[0],), (PVSED_STIFFNESS_RANGE[1],), "N·m/rad").share((stiffness,))
+            share = PVSED_STIFFNESS.share((stiffness,))
             self.joint.scale = stiffness_size(share)
             self.joint.color = stiffness_colour(share)
         mode = mode_name(sample.get("mode", math.nan))

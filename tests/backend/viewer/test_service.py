@@ -298,3 +298,15 @@ def test_a_live_track_keeps_the_recent_samples():
     assert track.latest == {"x": 99.0, "y": 0.0, "tpi": 0.5}
     track.append([0.0], {"x": [5.0]})  # the device clock restarted
     assert track.window(10)["x"].tolist() == [5.0]
+
+
+def test_the_elbow_replays_too(service, sessions):
+    s = new_session(sessions, "tpi", "pvsed-1", "stopped")
+    _, series = record_run(sessions, s, "tpi", seconds=1.0)
+    client = connect(service, 9, s, key="elbow", user=3)
+    t, _, sample = service.seek(str(s), "elbow", "3", 0.8)
+    assert 0.76 <= t <= 0.8
+    forearm = client.scene.nodes["/arm/affected_forearm"]
+    w, _, y, _ = forearm.wxyz  # about +y by π − θ
+    assert math.pi - 2 * math.atan2(y, w) == pytest.approx(sample["q_0"], abs=1e-9)
+    assert client.scene.nodes["/arm/mode_label"].text.replace(" ", "_") in MODE_CODES
