@@ -18,6 +18,7 @@ import type {
   Telemetry,
   TokenResponse,
   User,
+  ReplayFrame,
   ViewerInfo,
 } from "./types";
 
@@ -459,5 +460,9 @@ export class ApiClient {
   }
   getViewer(id: number, signal?: AbortSignal): Promise<ViewerInfo> {
     return this.request("GET", `/sessions/${encodeURIComponent(id)}/viewer`, { signal });
+  }
+  /** Move an ended session's 3D view (the viewer with this key) to the recorded state at `t` s. */
+  replayViewer(id: number, viewer: string, t: number, signal?: AbortSignal): Promise<ReplayFrame> {
+    return this.request("PUT", `/sessions/${encodeURIComponent(id)}/viewer/replay`, { json: { viewer, t }, signal });
   }
 }

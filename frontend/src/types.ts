@@ -189,6 +189,18 @@ export interface SessionEvent {
 
 export interface ViewerInfo {
   url: string;
+  /** This page's viewer key: the replay slider moves that viewer (PUT …/viewer/replay). */
+  viewer: string;
+}
+
+/** What an ended session's 3D view shows after a replay request. */
+export interface ReplayFrame {
+  /** Time of the sample shown, from the recording's first sample (s). */
+  t: number;
+  /** Time of the recording's last sample (s). */
+  duration: number;
+  /** That sample's columns (null where not recorded). */
+  values: Record<string, number | null>;
 }
 
 // ---- live WebSocket messages (/api/v1/sessions/{id}/live?token=...) ----

@@ -8,7 +8,9 @@ import { CONNECTION_LABELS, LiveConnection, liveUrl, type ConnectionState } from
 import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
 import { describeDefault, displayParam, fieldsFromSchema, withDefaults, type FieldSpec } from "../params";
 import { formatReadout, isKnownController, paramUnits, sessionLayout, type ReadoutDef, type SessionLayout } from "../layouts";
-import { LIVE_STATUSES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
+import { viewLegend } from "../view3d";
+import { clampTime, formatReplayTime, KEY_STEP_S, keyTime, PAGE_STEP_S, PLAY_TICK_MS, ReplayClock, replayReadouts, ReplaySeeker, SPEEDS } from "../replay";
+import { LIVE_STATUSES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type ReplayFrame, type Session, type SessionEvent, type Telemetry } from "../types";
 import { facts, statusBadge, table } from "../ui";
 import { formatDateTime, formatDuration, formatSessionTime, sessionDurationSeconds } from "../units";
 
@@ -192,6 +194,11 @@ class EventList {
   }
 }
 
+/** What the 3D view's colours and shapes mean for this controller. */
+function legend(controller: string): HTMLElement {
+  return h("ul", { class: "hint view-legend", testid: "view-legend" }, viewLegend(controller).map((line) => h("li", null, line)));
+}
+
 function setModeDisplay(el: HTMLElement, m: ModeInfo): void {
   if (el.dataset.mode === m.key) return;
   el.dataset.mode = m.key;
@@ -267,7 +274,7 @@ async function renderLive(
       h(
         "div",
         { class: "live-grid" },
-        h("section", { class: "card viewer-card", "aria-label": "3D view" }, h("h2", null, "3D view"), viewerBox),
+        h("section", { class: "card viewer-card", "aria-label": "3D view" }, h("h2", null, "3D view"), viewerBox, legend(session.controller)),
         h("section", { class: "card charts-card", "aria-label": `Live charts, last ${LIVE_WINDOW_S} s` }, h("h2", null, `Live — last ${LIVE_WINDOW_S} s`), chartsSlot),
       ),
       h("section", { class: "card", "aria-labelledby": "ev-title" }, h("h2", { id: "ev-title" }, "Events"), events.el),
@@ -591,6 +598,7 @@ async function renderReview(
         : null;
 
   const chartsBox = h("div", null);
+  const replayBox = h("div", { class: "replay", testid: "replay" }, h("p", { class: "muted" }, "Loading the recording…"));
   const modeSummary = h("dl", { class: "facts mode-shares", testid: "mode-shares" });
   const modeEl = h("div", { class: "current-mode", testid: "current-mode", "data-mode": "" }, "—");
 
@@ -653,6 +661,7 @@ async function renderReview(
           h("div", { class: "mode-box mode-box-small" }, h("div", { class: "label" }, "Last mode"), modeEl),
         ),
       ),
+      h("section", { class: "card replay-card", "aria-labelledby": "replay-title" }, h("h2", { id: "replay-title" }, "3D replay"), replayBox),
       h("section", { class: "card charts-card", "aria-labelledby": "rec-title" }, h("h2", { id: "rec-title" }, "Recorded data"), chartsBox),
       h("section", { class: "card", "aria-labelledby": "ev-title" }, h("h2", { id: "ev-title" }, "Events"), eventsBlock),
     ),
@@ -660,11 +669,13 @@ async function renderReview(
 
   if (!telemetry.ok) {
     setChildren(chartsBox, h("div", { class: "msg msg-error", role: "alert" }, `Could not load the recorded data. ${describeError(telemetry.e)}`));
+    setChildren(replayBox, h("p", { class: "muted" }, "Without the recorded data there is nothing to replay."));
     return;
   }
   const tel = telemetry.t;
   if (!tel?.t?.length) {
     setChildren(chartsBox, h("p", { class: "muted" }, "No telemetry was recorded for this session."));
+    setChildren(replayBox, h("p", { class: "muted" }, "No telemetry was recorded: there is nothing to replay."));
     return;
   }
   const layout = sessionLayout(
@@ -673,6 +684,7 @@ async function renderReview(
     Object.keys(tel.series ?? {}),
     paramUnits(ctl?.params_schema),
   );
+  replay3d(ctx, session, tel, layout, replayBox);
   const charts = new SessionCharts({ live: false, layout });
   ctx.onCleanup(() => charts.destroy());
   setChildren(chartsBox, charts.el);
@@ -693,4 +705,157 @@ async function renderReview(
       ),
     ),
   );
+}
+
+// ---------------------------------------------------------------- 3D replay
+
+/**
+ * The ended session's 3D view with a time slider: the backend's viewer draws the recorded state at the
+ * slider's time (the arm, its reference, stiffness and mode, the hand's trail up to then); the readouts
+ * next to the slider are that very sample's. Play moves the slider in real time (or faster).
+ */
+function replay3d(ctx: PageContext, session: Session, tel: Telemetry, layout: SessionLayout, box: HTMLElement): void {
+  const api = ctx.app.api;
+  let duration = Math.max(0, tel.t[tel.t.length - 1] - tel.t[0]);
+  const frameBox = h("div", { class: "viewer replay-viewer" }, h("p", { class: "muted" }, "Loading the 3D view…"));
+  const slider = h("input", {
+    type: "range",
+    id: "replay-time",
+    testid: "replay-slider",
+    min: "0",
+    max: String(duration),
+    step: "any",
+    value: "0",
+    "aria-valuetext": formatReplayTime(0, duration),
+    "aria-describedby": "replay-keys",
+  }) as HTMLInputElement;
+  const timeText = h("output", { for: "replay-time", testid: "replay-time-text", class: "replay-time" }, formatReplayTime(0, duration));
+  const playBtn = h("button", { type: "button", class: "btn", testid: "replay-play", "aria-pressed": "false" }, "Play") as HTMLButtonElement;
+  const speed = h(
+    "select",
+    { testid: "replay-speed", "aria-label": "Replay speed" },
+    SPEEDS.map((v) => h("option", { value: String(v), ...(v === 1 ? { selected: "" } : {}) }, `${v}×`)),
+  ) as HTMLSelectElement;
+  const modeEl = h("div", { class: "current-mode", testid: "replay-mode", "data-mode": "" }, "—");
+  const defs = replayReadouts(layout, Object.keys(tel.series ?? {}));
+  const readouts = defs.map((r): [ReadoutDef, HTMLElement] => [r, h("dd", { testid: r.testid }, "—")]);
+  const status = h("p", { class: "hint", testid: "replay-status", role: "status" }, "");
+  setChildren(
+    box,
+    frameBox,
+    h(
+      "div",
+      { class: "replay-side" },
+      h(
+        "div",
+        { class: "replay-controls" },
+        playBtn,
+        h("label", { for: "replay-time", class: "replay-label" }, "Time"),
+        slider,
+        timeText,
+        h("label", { class: "replay-speed" }, "Speed ", speed),
+      ),
+      h(
+        "p",
+        { class: "hint", id: "replay-keys" },
+        `Arrow keys step ${KEY_STEP_S} s, Page Up / Page Down ${PAGE_STEP_S} s, Home and End go to the start and the end.`,
+      ),
+      h("div", { class: "mode-box mode-box-small" }, h("div", { class: "label" }, "Mode at this time"), modeEl),
+      h("dl", { class: "readouts replay-readouts", testid: "replay-readouts" }, readouts.map(([r, dd]) => h("div", null, h("dt", null, r.label), dd))),
+      status,
+      legend(session.controller),
+    ),
+  );
+
+  let viewerKey = "";
+  const showTime = (t: number) => {
+    const text = formatReplayTime(t, duration);
+    slider.setAttribute("aria-valuetext", text);
+    timeText.textContent = text;
+  };
+  const shown = (frame: ReplayFrame) => {
+    if (Math.abs(frame.duration - duration) > 1e-6) {
+      duration = frame.duration;
+      slider.max = String(duration);
+      clock.duration = duration;
+    }
+    const value = (name: string) => {
+      const v = frame.values[name];
+      return typeof v === "number" ? v : NaN;
+    };
+    for (const [r, dd] of readouts) dd.textContent = formatReadout(r, value);
+    setModeDisplay(modeEl, modeInfo(frame.values["mode"] ?? null));
+    box.dataset.shownT = String(frame.t);
+    box.dataset.ready = "true";
+    if (status.textContent) status.textContent = "";
+  };
+  const seeker = new ReplaySeeker<ReplayFrame>(
+    (t) => api.replayViewer(session.id, viewerKey, t, ctx.signal),
+    (frame) => shown(frame),
+    (e) => {
+      if (ctx.signal.aborted) return null;
+      if (e instanceof ApiError && e.status === 404) {
+        status.textContent = "The 3D view is still loading…";
+        return 700;
+      }
+      status.textContent = `The 3D view could not move. ${describeError(e)}`;
+      return null;
+    },
+  );
+  const clock = new ReplayClock(duration);
+  const setPlaying = (playing: boolean) => {
+    playBtn.textContent = playing ? "Pause" : "Play";
+    playBtn.setAttribute("aria-pressed", String(playing));
+  };
+  const moveTo = (t: number, fromUser: boolean) => {
+    t = clampTime(t, duration);
+    slider.value = String(t);
+    showTime(t);
+    if (viewerKey) seeker.seek(t);
+    if (fromUser && clock.playing) clock.play(t);
+  };
+
+  slider.addEventListener("input", () => moveTo(Number(slider.value), true));
+  slider.addEventListener("keydown", (e) => {
+    const t = keyTime(e.key, Number(slider.value), duration);
+    if (t === null) return;
+    e.preventDefault();
+    moveTo(t, true);
+  });
+  playBtn.addEventListener("click", () => {
+    if (clock.playing) clock.pause();
+    else clock.play(Number(slider.value));
+    setPlaying(clock.playing);
+  });
+  speed.addEventListener("change", () => clock.setSpeed(Number(speed.value), Number(slider.value)));
+  const tick = window.setInterval(() => {
+    if (!clock.playing) return;
+    moveTo(clock.position(), false);
+    if (!clock.playing) setPlaying(false);
+  }, PLAY_TICK_MS);
+  ctx.onCleanup(() => {
+    window.clearInterval(tick);
+    seeker.dispose();
+  });
+
+  api
+    .getViewer(session.id, ctx.signal)
+    .then((v) => {
+      if (ctx.signal.aborted) return;
+      viewerKey = v.viewer;
+      const frame = h("iframe", {
+        src: v.url,
+        title: `3D replay of the arm, session ${session.id}`,
+        testid: "viewer-frame",
+        class: "viewer-frame",
+        loading: "eager",
+        referrerpolicy: "same-origin",
+      });
+      setChildren(frameBox, frame);
+      seeker.seek(Number(slider.value)); // the readouts of the first sample, once the viewer is connected
+    })
+    .catch((e) => {
+      if (ctx.signal.aborted) return;
+      setChildren(frameBox, h("div", { class: "msg msg-error", role: "alert" }, `The 3D view is not available. ${describeError(e)}`));
+    });
 }
