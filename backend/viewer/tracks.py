@@ -1,7 +1,8 @@
 """The samples the 3D view draws from: a live session's recent track, or an ended session's recording.
 
-- ``LiveTrack``: the last sample of every telemetry batch (~50 per second) of the last ``LIVE_KEEP_S``
-  seconds, for the arm (the newest sample) and the trails of the hand and of the reference.
+- ``LiveTrack``: the newest sample, for the arm, and the last sample of a telemetry batch at most
+  ``LIVE_HZ`` times a second over the last ``LIVE_KEEP_S`` seconds, for the trails of the hand and of the
+  reference.
 - ``Recording``: an ended session read back from the recorder's chunks and thinned to ``REPLAY_HZ`` by
   keeping one whole sample per 1/REPLAY_HZ of device time, and the last sample (the replay ends where the
   session ended). Not min/max decimation: that keeps each
@@ -21,6 +22,7 @@ from sqlalchemy.orm import Session
 from backend.sessions import telemetry
 
 LIVE_KEEP_S = 12.0
+LIVE_HZ = 25.0  # points kept per second for the trails
 REPLAY_HZ = 25.0
 TRAIL_COLUMNS = ("x", "y", "x_ref", "y_ref", "q_0", "q_1", "q_ref_0", "q_ref_1")
 
@@ -42,6 +44,8 @@ class LiveTrack:
             if self._points and t[-1] < self._points[-1][0]:
                 self._points.clear()  # the device clock restarted
             self.latest = last
+            if self._points and t[-1] - self._points[-1][0] < 1.0 / LIVE_HZ - 1e-9:
+                return
             self._points.append((float(t[-1]), {k: last[k] for k in TRAIL_COLUMNS if k in last}))
             while self._points and self._points[0][0] < t[-1] - self.keep_s:
                 self._points.popleft()
@@ -128,4 +132,4 @@ def load_recording(db: Session, session_id: int, rate_hz: float = REPLAY_HZ) -> 
             parts.append(last[1].get(name, np.full(1, np.nan, np.float32)))
         times.append(last[0])
     t = np.concatenate(times) if times else np.empty(0)
-    return Recording(t, {name: np.concatenate(parts).astype(float) for name, parts in columns.items()})
+    return Recording(t, {name: np.concatenate(parts) for name, parts in columns.items()})  # float32, as stored

@@ -291,10 +291,10 @@ def test_a_recording_is_read_chunk_by_chunk(sessions):
 
 def test_a_live_track_keeps_the_recent_samples():
     track = LiveTrack(keep_s=1.0)
-    for i in range(100):
+    for i in range(100):  # batches every 20 ms: a trail point every other one (25 Hz)
         track.append([i * 0.02], {"x": [float(i)], "y": [0.0], "tpi": [0.5]})
     window = track.window(0.5)
-    assert window["x"].tolist() == list(range(74, 100)) and "tpi" not in window
+    assert window["x"].tolist() == list(range(74, 100, 2)) and "tpi" not in window
     assert track.latest == {"x": 99.0, "y": 0.0, "tpi": 0.5}
     track.append([0.0], {"x": [5.0]})  # the device clock restarted
     assert track.window(10)["x"].tolist() == [5.0]
