@@ -789,14 +789,23 @@ function replay3d(ctx: PageContext, session: Session, tel: Telemetry, layout: Se
     box.dataset.ready = "true";
     if (status.textContent) status.textContent = "";
   };
+  let waits = 0; // the viewer connects a few seconds after its page loads: 404 until then
   const seeker = new ReplaySeeker<ReplayFrame>(
     (t) => api.replayViewer(session.id, viewerKey, t, ctx.signal),
-    (frame) => shown(frame),
+    (frame) => {
+      waits = 0;
+      shown(frame);
+    },
     (e) => {
       if (ctx.signal.aborted) return null;
-      if (e instanceof ApiError && e.status === 404) {
+      if (e instanceof ApiError && e.status === 404 && waits < 60) {
+        waits++;
         status.textContent = "The 3D view is still loading…";
         return 700;
+      }
+      if (e instanceof ApiError && e.status === 404) {
+        status.textContent = "The 3D view did not connect: reload the page to try again.";
+        return null;
       }
       status.textContent = `The 3D view could not move. ${describeError(e)}`;
       return null;
