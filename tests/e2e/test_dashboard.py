@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import time
 
@@ -100,6 +101,25 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     assert "Mean tracking error" in summary.inner_text() and "°" in summary.inner_text()
     assert "N·m/rad" in summary.inner_text() and "Share in patient-in-charge" in summary.inner_text()
     page.screenshot(path=str(tmp_path / "review.png"), full_page=True)
+    # the 3D replay: the slider's End key shows the elbow's recorded state at the end (the viser client's
+    # three.js object of the forearm, window.__viserMutable; the readout is that sample's angle)
+    replay = page.get_by_test_id("replay")
+    replay.wait_for(timeout=10_000)
+    viewer_frame = page.get_by_test_id("viewer-frame").element_handle(timeout=20_000).content_frame()
+    forearm = """() => { const r = window.__viserMutable && window.__viserMutable.nodeRefFromName["/arm/affected_forearm"];
+                        return r ? [r.quaternion.w, r.quaternion.x, r.quaternion.y, r.quaternion.z] : null; }"""
+    _wait_for(lambda: replay.get_attribute("data-ready") == "true" and viewer_frame.evaluate(forearm), 40,
+              "the replay's first frame")
+    at_start = viewer_frame.evaluate(forearm)
+    slider = page.get_by_test_id("replay-slider")
+    slider.focus()
+    page.keyboard.press("End")
+    _wait_for(lambda: replay.get_attribute("data-shown-t") == slider.get_attribute("max"), 10, "the end of the replay")
+    _wait_for(lambda: viewer_frame.evaluate(forearm) != at_start, 5, "the forearm at the end of the recording")
+    theta = math.radians(float(page.get_by_test_id("replay-q_0").inner_text().rstrip("°")))
+    w, _, y, _ = viewer_frame.evaluate(forearm)  # about +y by π − θ (backend.viewer.scene.forearm_pose)
+    assert math.pi - 2 * math.atan2(y, w) == pytest.approx(theta, abs=2e-3)
+    page.get_by_test_id("viewer-frame").screenshot(path=str(tmp_path / "replay-elbow.png"), timeout=60_000)
     # and exports it: the canonical recording, downloaded with the signed-in user's token
     with page.expect_download(timeout=15_000) as download:
         page.get_by_test_id("session-export").click()
