@@ -209,9 +209,9 @@ def get_viewer(session_id: RowId, request: Request, db: DbSession, user: Current
 
 
 @router.put("/{session_id}/viewer/replay", response_model=ReplayFrame,
-            responses={404: {"description": "Unknown session, or no such viewer of it connected"},
-                       409: {"description": "The session is live, or has no recorded telemetry"},
-                       503: {"description": "The 3D viewer is not running"}})
+            responses={404: {"description": "Unknown session, or no viewer of it with this key connected (none "
+                                            "ever is on a server run without the 3D viewer)"},
+                       409: {"description": "The session is live, or has no recorded telemetry"}})
 def replay_viewer(session_id: RowId, body: ReplaySeek, request: Request, db: DbSession,
                   user: CurrentUser) -> ReplayFrame:
     """Move an ended session's 3D view (the viewer with this key, opened by this user) to the recorded state
@@ -219,7 +219,8 @@ def replay_viewer(session_id: RowId, body: ReplaySeek, request: Request, db: DbS
     _get(db, session_id)
     viewer = getattr(request.app.state, "viewer", None)
     if viewer is None:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, "The 3D viewer is not running")
+        raise HTTPException(status.HTTP_404_NOT_FOUND, "This server runs without the 3D viewer: no 3D view is "
+                                                       "connected to it")
     try:
         t, duration, sample = viewer.seek(str(session_id), body.viewer, str(user.id), body.t)
     except ViewerError as exc:

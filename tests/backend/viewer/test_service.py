@@ -227,7 +227,8 @@ def test_the_replay_route_moves_the_viewer_of_the_page_that_asked(make_client, s
     s = new_session(sessions, "stiffness_mapping", "end-effector-1", "stopped")
     _, series = record_run(sessions, s, "stiffness_mapping", seconds=1.5)
     r = client.put(f"/api/v1/sessions/{s}/viewer/replay", json={"viewer": "x", "t": 1.0}, headers=headers)
-    assert (r.status_code, r.json()["detail"]) == (503, "The 3D viewer is not running")
+    assert (r.status_code, r.json()["detail"]) == (404, "This server runs without the 3D viewer: no 3D view is "
+                                                        "connected to it")
 
     svc = ViewerService(0, sessions)
     svc._path_of = lambda c: c.path
