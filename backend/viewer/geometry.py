@@ -125,10 +125,14 @@ def planar_setup(controller: str, session_params: Mapping[str, Any] | None,
     for name in names:
         if name not in values and device_model and isinstance(device_model.get(name), (int, float)):
             values[name] = float(device_model[name])
-    try:
-        params = _law_params(controller, values)
-    except ValueError:  # a device model the law refuses: the session's own values and the law's defaults
-        params = _law_params(controller, given)
+    for attempt in (values, given):  # a device model the law refuses: the session's own values, else defaults
+        try:
+            params = _law_params(controller, attempt)
+            break
+        except ValueError:
+            continue
+    else:
+        params = _law_params(controller, {})
     arm = params.arm
     l1, l2 = (float(getattr(arm, name)) for name in names)
     if controller == "stiffness_mapping":
