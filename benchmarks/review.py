@@ -8,6 +8,8 @@ as the launcher starts it (uvicorn, one process, bus and viewer off) and is aske
 - ``GET /api/v1/sessions/{id}/telemetry?max_points=2000`` (the review page's plot; goal ≤ 300 ms), once
   cold then ``repeats`` times: p50 / min / max, and the same steps in-process without HTTP
   (``telemetry.load`` from the database, ``minmax_decimate``, ``as_json_lists``) to say where the time goes;
+  then the same for a zoom, ``?start=&end=`` a window of one minute in the middle of the session
+  (``telemetry_zoom``; a third of the session when it is shorter than three minutes);
 - ``GET /api/v1/sessions/{id}/export.csv`` streamed for at most ``export_s`` seconds: rows/s, MB/s, time to
   the first byte, and the whole export's time at that rate when it did not finish.
 
@@ -32,6 +34,7 @@ RATE_HZ = 1000.0
 BATCH_SAMPLES = 20
 CHUNK_BATCHES = 50
 MAX_POINTS = 2000
+ZOOM_S = 60.0  # the zoomed window's length, s
 GOAL_TELEMETRY_MS = 300.0
 
 
@@ -106,13 +109,20 @@ def _baselines(blobs: list[bytes], controller: str, writer_s: float) -> tuple[di
              "codec_plus_decimate_ms": round((codec_s + decimate_s) * 1e3, 1)}, writer, t, series)
 
 
-def _in_process(sessionmaker, pk: int) -> dict:
+def _zoom_window(minutes: float) -> tuple[float, float]:
+    duration = minutes * 60.0
+    length = min(ZOOM_S, duration / 3.0)
+    start = round((duration - length) / 2.0, 3)
+    return start, start + length
+
+
+def _in_process(sessionmaker, pk: int, start: float | None = None, end: float | None = None) -> dict:
     """The route's steps without HTTP, on the same database."""
     from backend.sessions import telemetry
 
     with sessionmaker() as db:
         t0 = time.perf_counter()
-        t, series = telemetry.load(db, pk)
+        t, series = telemetry.load(db, pk, start, end)
         t1 = time.perf_counter()
         t_d, s_d, _ = telemetry.minmax_decimate(t, series, MAX_POINTS)
         t2 = time.perf_counter()
@@ -122,15 +132,17 @@ def _in_process(sessionmaker, pk: int) -> dict:
             "to_json_lists_ms": round((t3 - t2) * 1e3, 1)}
 
 
-def _telemetry_requests(server: clinic.Server, pk: int, repeats: int) -> dict:
+def _telemetry_requests(server: clinic.Server, pk: int, repeats: int, start: float | None = None,
+                        end: float | None = None) -> dict:
     import httpx
 
     path = f"/api/v1/sessions/{pk}/telemetry"
+    params = {"max_points": MAX_POINTS} | ({} if start is None else {"start": start, "end": end})
     times, size, body = [], 0, {}
     with httpx.Client(base_url=server.url, headers=server.headers, timeout=120.0) as client:
         for _ in range(1 + repeats):
             t0 = time.perf_counter()
-            response = client.get(path, params={"max_points": MAX_POINTS})
+            response = client.get(path, params=params)
             times.append(time.perf_counter() - t0)
             response.raise_for_status()
             size = len(response.content)
@@ -195,13 +207,21 @@ def _one(kind: str, minutes: float, controller: str, repeats: int, export_s: flo
                           "chunk_megabytes": round(sum(map(len, blobs)) / 1e6, 1),
                           "telemetry": _telemetry_requests(server, pk, repeats)}
                 result["telemetry"]["in_process"] = _in_process(sessionmaker, pk)
+                start, end = _zoom_window(minutes)
+                zoom = _telemetry_requests(server, pk, repeats, start, end)
+                zoom["window_s"] = [start, end]
+                zoom["in_process"] = _in_process(sessionmaker, pk, start, end)
+                zoom["goal_ms"] = GOAL_TELEMETRY_MS
+                zoom["meets_goal"] = bool(zoom["p50_ms"] <= GOAL_TELEMETRY_MS)
+                result["telemetry_zoom"] = zoom
                 baseline, writer, _, _ = _baselines(blobs, controller, min(export_s, 5.0))
                 result["baseline_in_memory"] = baseline
                 tel = result["telemetry"]
                 tel["goal_ms"] = GOAL_TELEMETRY_MS
                 tel["meets_goal"] = bool(tel["p50_ms"] <= GOAL_TELEMETRY_MS)
                 tel["vs_codec_plus_decimate"] = round(tel["p50_ms"] / max(baseline["codec_plus_decimate_ms"], 1e-3), 2)
-                _section(f"{kind}: telemetry p50 {tel['p50_ms']} ms (first {tel['first_ms']} ms); CSV export for at "
+                _section(f"{kind}: telemetry p50 {tel['p50_ms']} ms (first {tel['first_ms']} ms), zoomed to "
+                         f"{end - start:g} s {zoom['p50_ms']} ms; CSV export for at "
                          f"most {export_s:g} s…")
                 export = _export(server, pk, samples, export_s)
                 export["csv_writer_alone"] = writer

@@ -90,6 +90,11 @@ def test_review_quick_mode_reads_the_whole_session_back_on_both_databases():
         assert isinstance(tel["meets_goal"], bool) and tel["goal_ms"] == 300.0
         for step in ("load_from_database_ms", "decimate_ms", "to_json_lists_ms"):
             _number(tel["in_process"][step], 0.0)
+        zoom = r["telemetry_zoom"]
+        start, end = zoom["window_s"]
+        assert 0 < start < end < r["minutes"] * 60 and zoom["series"] == 34 and 2 <= zoom["points"] <= 2000
+        assert 0 < _number(zoom["min_ms"]) <= _number(zoom["p50_ms"]) <= _number(zoom["max_ms"])
+        assert isinstance(zoom["meets_goal"], bool)
         base = r["baseline_in_memory"]
         assert base["codec_plus_decimate_ms"] == pytest.approx(
             base["codec_decode_all_ms"] + base["decimate_alone_ms"], abs=0.2)
