@@ -10,7 +10,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.db.models import TelemetryChunk
-from backend.recorder.chunks import decode_chunk
+from backend.recorder.chunks import bucket_starts, decode_chunk, first_extremes
 
 
 def load(db: Session, session_id: int, start: float | None = None,
@@ -47,26 +47,23 @@ def minmax_decimate(t: np.ndarray, series: dict[str, np.ndarray],
                     max_points: int) -> tuple[np.ndarray, dict[str, np.ndarray], bool]:
     """Reduce to at most ``max_points`` samples, keeping each bucket's minimum and maximum of every series.
 
-    Each bucket of consecutive samples becomes two points, at the bucket's first and last time; per series
-    they hold its minimum and maximum in the order they occurred, so peaks survive any zoom level.
+    Each bucket of consecutive samples (``max_points // 2`` of them, sizes differing by at most one) becomes
+    two points, at the bucket's first and last time; per series they hold its minimum and maximum (NaN
+    ignored; the first occurrence of each) in the order they occurred, so peaks survive any zoom level.
     """
     n = t.size
     if n <= max_points or max_points < 2:
         return t, series, False
     buckets = max_points // 2
-    edges = np.linspace(0, n, buckets + 1).astype(int)
-    first, last = edges[:-1], edges[1:] - 1
+    starts = bucket_starts(n, buckets)
+    last = np.append(starts[1:], n) - 1
     t_out = np.empty(2 * buckets)
-    t_out[0::2], t_out[1::2] = t[first], t[last]
+    t_out[0::2], t_out[1::2] = t[starts], t[last]
     out: dict[str, np.ndarray] = {}
     for name, values in series.items():
-        filled = np.where(np.isnan(values), np.inf, values)
-        i_min = np.array([a + int(np.argmin(filled[a:b + 1])) for a, b in zip(first, last)])
-        filled = np.where(np.isnan(values), -np.inf, values)
-        i_max = np.array([a + int(np.argmax(filled[a:b + 1])) for a, b in zip(first, last)])
-        low, high = np.minimum(i_min, i_max), np.maximum(i_min, i_max)
+        i_min, i_max = first_extremes(values, starts)
         pair = np.empty(2 * buckets, dtype=values.dtype)
-        pair[0::2], pair[1::2] = values[low], values[high]
+        pair[0::2], pair[1::2] = values[np.minimum(i_min, i_max)], values[np.maximum(i_min, i_max)]
         out[name] = pair
     return t_out, out, True
 
