@@ -1,7 +1,7 @@
 """Database layer: the declarative ``Base``, every model, engine/session factories and migrations.
 
 ``from backend.db import Base, User, Patient, Preset, PresetVersion, TherapySession, SessionEvent, TelemetryChunk,
-AuditLog``.
+TelemetryEnvelope, AuditLog``.
 """
 
 from backend.db.base import NAMING_CONVENTION, Base, UTCDateTime, utcnow
@@ -19,6 +19,7 @@ from backend.db.models import (
     PresetVersionIsImmutable,
     SessionEvent,
     TelemetryChunk,
+    TelemetryEnvelope,
     TherapySession,
     User,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "PresetVersionIsImmutable",
     "SessionEvent",
     "TelemetryChunk",
+    "TelemetryEnvelope",
     "TherapySession",
     "UTCDateTime",
     "User",

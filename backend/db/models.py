@@ -247,6 +247,20 @@ class TelemetryChunk(Base):
     n_samples: Mapped[int]
     columns: Mapped[list[str]]  # series names, in the order of the data's columns
     data: Mapped[bytes] = mapped_column(LargeBinary)
+    envelope: Mapped[TelemetryEnvelope | None] = relationship(lazy="raise", passive_deletes=True)
+
+
+class TelemetryEnvelope(Base):
+    """A chunk's min/max envelope (``backend.recorder.chunks``: per ~100 ms sub-bucket, its first and last time
+    and each series' minimum and maximum in time order), written with the chunk; a zoomed-out plot reads these
+    instead of the samples. A table of its own, so that reading them never touches the chunks' data (SQLite
+    keeps a row's columns after a large blob behind its overflow pages). Chunks recorded before migration 0006
+    have none: their envelope is computed from their data when read."""
+
+    __tablename__ = "telemetry_envelopes"
+
+    chunk_id: Mapped[int] = mapped_column(ForeignKey("telemetry_chunks.id", ondelete="CASCADE"), primary_key=True)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
 
 
 class AuditLog(Base):

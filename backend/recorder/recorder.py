@@ -1,7 +1,8 @@
 """The recorder: every telemetry batch and session event into the database, nothing lost, nothing twice.
 
 Zenoh callbacks hand batches and events to ``submit_*``; one writer thread groups each session's
-batches into chunks of about a second (``CHUNK_BATCHES``) and inserts them. Chunks are idempotent on
+batches into chunks of about a second (``CHUNK_BATCHES``) and inserts them, each with its min/max envelope
+(``backend.recorder.chunks``) for zoomed-out plots. Chunks are idempotent on
 (session, seq): a batch already stored (re-sent, or fetched again from the runtime's spool) is skipped.
 Gaps are filled from the runtime's spool (telemetry and events): when a session ends, when a batch
 arrives whose seq jumps past the last one seen (a backend restarted mid-session, or a bus outage), and at
@@ -29,8 +30,8 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.db.base import utcnow
 from backend.db.models import SessionEvent as EventRow
-from backend.db.models import TelemetryChunk, TherapySession
-from backend.recorder.chunks import encode_chunk
+from backend.db.models import TelemetryChunk, TelemetryEnvelope, TherapySession
+from backend.recorder.chunks import encode_block, encode_envelope, envelope_of, pack_batches
 from backend.sessions import telemetry
 from controllers.simulate.summary import summarise
 from devices.protocol import RuntimeStatus, SessionEvent, SpoolReply, TelemetryBatch
@@ -194,13 +195,14 @@ class Recorder:
 
     def _insert_chunk(self, db: Session, pk: int, run: list[TelemetryBatch]) -> None:
         columns = list(run[0].series)
-        data, t = encode_chunk(run, columns)
+        t, block = pack_batches(run, columns)
         if t.size == 0:
             return
         # The recorder is the only writer of chunks and checks the stored seqs first; the unique
         # (session, seq) constraint backs that up.
         db.add(TelemetryChunk(session_id=pk, seq=run[0].seq, last_seq=run[-1].seq, t0=float(t[0]),
-                              t1=float(t[-1]), n_samples=int(t.size), columns=columns, data=data))
+                              t1=float(t[-1]), n_samples=int(t.size), columns=columns, data=encode_block(t, block),
+                              envelope=TelemetryEnvelope(data=encode_envelope(envelope_of(t, block)))))
         session = db.get(TherapySession, pk)
         session.sample_count = (session.sample_count or 0) + int(t.size)
         session.last_seq = max(session.last_seq, run[-1].seq)

@@ -16,7 +16,7 @@ from backend.db.migrate import ALEMBIC_INI, alembic_config, heads, upgrade_head
 from tests.backend.conftest import BACKENDS
 
 TABLES = {"users", "patients", "mvc_calibrations", "presets", "preset_versions", "sessions", "session_events",
-          "telemetry_chunks", "audit_log", "revoked_tokens", "devices"}
+          "telemetry_chunks", "telemetry_envelopes", "audit_log", "revoked_tokens", "devices"}
 
 
 def test_exactly_one_head() -> None:
