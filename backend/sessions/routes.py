@@ -139,8 +139,7 @@ def get_telemetry(session_id: RowId, db: DbSession, _user: CurrentUser, start: f
                   end: float | None = None,
                   max_points: Annotated[int, Query(ge=2, le=200_000)] = 5000) -> Telemetry:
     _get(db, session_id)
-    t, series = telemetry.load(db, session_id, start, end)
-    t, series, decimated = telemetry.minmax_decimate(t, series, max_points)
+    t, series, decimated = telemetry.load_decimated(db, session_id, start, end, max_points)
     t_list, series_lists = telemetry.as_json_lists(t, series)
     return Telemetry(t=t_list, series=series_lists, decimated=decimated)
 
