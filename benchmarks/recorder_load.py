@@ -31,10 +31,11 @@ Figures per N:
   thread, bus drain thread, Zenoh threads), the recorder and bus threads alone, the router, the
   publisher, and PostgreSQL's backends serving the database;
 - ``chunk_write_ms``: duration of each chunk write of the recorder (``Recorder._write``: the session row,
-  packing the chunk — ``codec_baseline.encode_chunk_ms_per_chunk`` of it —, the insert, the session
-  update, commit) p50 / p99 / max;
+  packing the chunk — ``codec_baseline.encode_chunk_ms_per_chunk`` of it — and its min/max envelope —
+  ``codec_baseline.envelope_ms_per_chunk`` —, the inserts, the session update, commit) p50 / p99 / max;
 - ``vs_codec_baseline``: the backend side's CPU over the baseline measured in the same run: decoding the
-  same messages and packing them into chunks (``encode_chunk``) without bus or database.
+  same messages and packing them into chunks with their envelopes (``pack_batches``, ``encode_block``,
+  ``envelope_of``, ``encode_envelope``) without bus or database.
 
 Then ``flat_out``: ``GOAL_SESSIONS`` sessions' messages decoded and handed to the Recorder's inbox as fast
 as it takes them (no bus, no pacing): the sustained rate as a multiple of real time, i.e. how many such
@@ -178,8 +179,9 @@ def _measured_recorder(sessionmaker):
 
 
 def _codec_baseline(controller: str, session_seconds: int = 20) -> dict:
-    """CPU of decoding one session-second of bus messages (50 batches) and packing it into a chunk, alone."""
-    from backend.recorder.chunks import encode_chunk
+    """CPU of decoding one session-second of bus messages (50 batches) and packing it into a chunk with its
+    envelope, as the recorder does, alone."""
+    from backend.recorder.chunks import encode_block, encode_envelope, envelope_of, pack_batches
     from devices.protocol import TelemetryBatch, decode, encode, keys
     from devices.protocol.columns import column_names
 
@@ -194,17 +196,23 @@ def _codec_baseline(controller: str, session_seconds: int = 20) -> dict:
         payloads.append(encode(TelemetryBatch(
             session_id="1", seq=k, t=((k * BATCH_SAMPLES + np.arange(BATCH_SAMPLES)) / RATE_HZ).tolist(),
             series={name: data[c, a:a + BATCH_SAMPLES].tolist() for c, name in enumerate(names)})))
-    decode_s = encode_s = 0.0
+    decode_s = encode_s = envelope_s = 0.0
     for i in range(0, len(payloads), per_chunk):
         c0 = time.process_time()
         batches = [decode(key, p) for p in payloads[i:i + per_chunk]]
         c1 = time.process_time()
-        encode_chunk(batches, names)
-        decode_s, encode_s = decode_s + c1 - c0, encode_s + time.process_time() - c1
-    return {"what": "decode one session-second of telemetry messages and pack it into a chunk, no bus, no database",
-            "cpu_ms_per_session_second": round((decode_s + encode_s) / session_seconds * 1e3, 3),
+        t, block = pack_batches(batches, names)
+        encode_block(t, block)
+        c2 = time.process_time()
+        encode_envelope(envelope_of(t, block))
+        c3 = time.process_time()
+        decode_s, encode_s, envelope_s = decode_s + c1 - c0, encode_s + c2 - c1, envelope_s + c3 - c2
+    return {"what": "decode one session-second of telemetry messages and pack it into a chunk with its envelope, "
+                    "no bus, no database",
+            "cpu_ms_per_session_second": round((decode_s + encode_s + envelope_s) / session_seconds * 1e3, 3),
             "decode_ms_per_session_second": round(decode_s / session_seconds * 1e3, 3),
-            "encode_chunk_ms_per_chunk": round(encode_s / session_seconds * 1e3, 3), "payload_bytes": len(payloads[0])}
+            "encode_chunk_ms_per_chunk": round(encode_s / session_seconds * 1e3, 3),
+            "envelope_ms_per_chunk": round(envelope_s / session_seconds * 1e3, 3), "payload_bytes": len(payloads[0])}
 
 
 def _flat_out(sessionmaker, controller: str, n: int, seconds: float) -> dict:

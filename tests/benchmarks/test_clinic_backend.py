@@ -88,16 +88,21 @@ def test_review_quick_mode_reads_the_whole_session_back_on_both_databases():
         assert 0 < _number(tel["min_ms"]) <= _number(tel["p50_ms"]) <= _number(tel["max_ms"])
         _number(tel["first_ms"], 1e-6)
         assert isinstance(tel["meets_goal"], bool) and tel["goal_ms"] == 300.0
-        for step in ("load_from_database_ms", "decimate_ms", "to_json_lists_ms"):
+        for step in ("load_decimated_ms", "to_json_lists_ms", "without_envelopes_ms"):
             _number(tel["in_process"][step], 0.0)
+        for step in ("load_from_database_ms", "decimate_ms"):
+            _number(tel["in_process"]["sample_path"][step], 0.0)
+        assert r["envelope_megabytes"] > 0 and tel["in_process"]["path"] in ("envelopes", "samples")
         zoom = r["telemetry_zoom"]
         start, end = zoom["window_s"]
         assert 0 < start < end < r["minutes"] * 60 and zoom["series"] == 34 and 2 <= zoom["points"] <= 2000
         assert 0 < _number(zoom["min_ms"]) <= _number(zoom["p50_ms"]) <= _number(zoom["max_ms"])
         assert isinstance(zoom["meets_goal"], bool)
+        assert zoom["in_process"]["path"] in ("envelopes", "samples")
         base = r["baseline_in_memory"]
         assert base["codec_plus_decimate_ms"] == pytest.approx(
             base["codec_decode_all_ms"] + base["decimate_alone_ms"], abs=0.2)
+        _number(base["envelopes_decode_and_merge_ms"], 0.0)
         export = r["export_csv"]
         assert 0 < export["rows"] <= r["samples"] and _number(export["megabytes"]) > 0
         if export["complete"]:
