@@ -251,7 +251,7 @@ class TelemetryChunk(Base):
 
 
 class TelemetryEnvelope(Base):
-    """A chunk's min/max envelope (``backend.recorder.chunks``: per ~100 ms sub-bucket, its first and last time
+    """A chunk's min/max envelope (``backend.recorder.chunks``: per ~50 ms sub-bucket, its first and last time
     and each series' minimum and maximum in time order), written with the chunk; a zoomed-out plot reads these
     instead of the samples. A table of its own, so that reading them never touches the chunks' data (SQLite
     keeps a row's columns after a large blob behind its overflow pages). Chunks recorded before migration 0006

@@ -5,7 +5,7 @@ float64 so that a 30-minute session still resolves its 1–2 ms sample period; t
 
 The **envelope** of a chunk (``telemetry_envelopes``, written with the chunk) is what a zoomed-out plot needs
 of it without its samples: the chunk split into ``k`` sub-buckets of consecutive samples (``SUB_BUCKETS``,
-~100 ms each in a 1 s chunk at 1 kHz; as many as samples in a shorter chunk) and, per sub-bucket, the time
+~50 ms each in a 1 s chunk at 1 kHz; as many as samples in a shorter chunk) and, per sub-bucket, the time
 of its first and last sample and, per series, its minimum and maximum (NaN ignored; NaN when the sub-bucket
 has no value) and whether the minimum came first (the first occurrence of each; a tie counts as first).
 Stored uncompressed, little-endian (compressing the float extremes gains little; see ``encode_envelope``)::
@@ -27,7 +27,7 @@ import numpy as np
 
 from devices.protocol import TelemetryBatch
 
-SUB_BUCKETS = 10
+SUB_BUCKETS = 20  # 50 ms at 1 kHz: a one-minute zoom at 2,000 points (60 ms buckets) still reads envelopes
 ENVELOPE_VERSION = 1
 
 

@@ -62,7 +62,7 @@ def load_decimated(db: Session, session_id: int, start: float | None = None, end
     ``(t, series, decimated)``, as ``minmax_decimate`` of ``load`` returns them, without reading every sample.
 
     The window is cut into ``max_points // 2`` buckets of equal duration. When a bucket is at least as long
-    as the chunks' envelope sub-buckets (~100 ms), only the envelopes are read (``telemetry_envelopes``, never
+    as the chunks' envelope sub-buckets (~50 ms), only the envelopes are read (``telemetry_envelopes``, never
     the chunks' data): each sub-bucket goes to the bucket its first sample falls in, and each bucket becomes
     two points at the time of its first and last sample holding, per series, its minimum and maximum in the
     order they occurred; buckets with no sub-bucket are left out. The chunks the window's ends cut, and

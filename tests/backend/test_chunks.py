@@ -47,7 +47,7 @@ def test_each_sub_bucket_holds_its_times_extremes_and_their_order(n: int, k: int
 def test_envelope_bytes_round_trip_and_decode_together() -> None:
     envelopes = [envelope_of(*_block(1000, 34, seed=s)) for s in range(3)]
     blobs = [encode_envelope(e) for e in envelopes]
-    assert len(blobs[0]) == 6 + 16 * SUB_BUCKETS + 8 * 34 * SUB_BUCKETS + (34 * SUB_BUCKETS + 7) // 8  # 2,929 B
+    assert len(blobs[0]) == 6 + 16 * SUB_BUCKETS + 8 * 34 * SUB_BUCKETS + (34 * SUB_BUCKETS + 7) // 8  # 5,851 B
     for envelope, blob in zip(envelopes, blobs):
         back = decode_envelope(blob)
         for field in ("t_first", "t_last", "low", "high", "min_first"):

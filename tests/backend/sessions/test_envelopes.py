@@ -202,7 +202,7 @@ def test_the_whole_session_from_envelopes_matches_the_samples_and_reads_no_data(
         reads.close()
     assert decimated and reads.statements == []
     _check_against_samples(t_out, out, t, series, max_points)
-    # the resolution asked for: buckets of 120 ms or more each hold the start of a 100 ms sub-bucket
+    # the resolution asked for: buckets of 120 ms or more each hold the start of a 50 ms sub-bucket
     assert t_out.size == 2 * (max_points // 2)
 
 
@@ -252,7 +252,7 @@ def test_series_absent_from_some_chunks_are_nan_there(recorded, app_client, auth
 
 def test_a_short_window_is_read_sample_by_sample(recorded) -> None:
     db, pk, t, series = recorded
-    start, end = 50.3, 100.1  # 1,000 buckets of 50 ms: finer than the 100 ms sub-buckets
+    start, end = 50.3, 90.1  # 1,000 buckets of 40 ms: finer than the 50 ms sub-buckets
     reads = DataReads(db)
     try:
         t_out, out, decimated = telemetry.load_decimated(db, pk, start, end, max_points=2000)
