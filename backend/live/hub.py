@@ -23,10 +23,17 @@ _json = msgspec.json.Encoder()
 
 
 def telemetry_message(batch: TelemetryBatch, max_rate_hz: float | None = None) -> dict[str, Any]:
+    """``wall_time``: the runtime's unix time of the message's last sample ``t[-1]`` (0: unknown), so that
+    the browser can tell each sample's age (``wall_time - (t[-1] - t[i])``) when it draws it."""
     if max_rate_hz is None:
-        return {"type": "telemetry", "seq": batch.seq, "t": batch.t, "series": batch.series}
+        return {"type": "telemetry", "seq": batch.seq, "t": batch.t, "series": batch.series,
+                "wall_time": batch.wall_time}
     t, series = decimate_to_rate(batch.t, batch.series, max_rate_hz)
-    return {"type": "telemetry", "seq": batch.seq, "t": t, "series": series, "decimated": len(t) < len(batch.t)}
+    wall_time = batch.wall_time
+    if wall_time and t and batch.t:  # still the wall time of the message's own last sample
+        wall_time -= batch.t[-1] - t[-1]
+    return {"type": "telemetry", "seq": batch.seq, "t": t, "series": series, "decimated": len(t) < len(batch.t),
+            "wall_time": wall_time}
 
 
 def event_message(event: SessionEvent) -> dict[str, Any]:

@@ -25,6 +25,7 @@ import threading
 import time
 from pathlib import Path
 
+import msgspec
 import zenoh
 
 from controllers.runtime.calibration import MvcCalibration
@@ -381,6 +382,7 @@ class RuntimeNode:
         calibration = self.calibration
         batch = calibration.on_emg(block)
         if batch is not None:
+            batch = msgspec.structs.replace(batch, wall_time=time.time())
             self.z.put(keys.session_telemetry(batch.session_id), encode(batch))
         if not calibration.done:
             return
@@ -495,6 +497,9 @@ class RuntimeNode:
         return DeviceControlReply(ok=False, op=op, status="", error=f"device {self.device_id} did not answer {op}")
 
     def _publish_batch(self, batch: TelemetryBatch) -> None:
+        # stamped now, with the batch's last sample just in: what relates its device times to wall time (the
+        # dashboard's end-to-end latency; across machines that figure includes the clocks' offset)
+        batch = msgspec.structs.replace(batch, wall_time=time.time())
         with self._spool_lock:
             if self.spool is not None:
                 self.spool.append(batch)

@@ -261,12 +261,16 @@ class RuntimeReply(Message, frozen=True, kw_only=True, tag="runtime_reply"):
 
 class TelemetryBatch(Message, frozen=True, kw_only=True, tag="telemetry_batch"):
     """Every control tick of ~20 ms. ``seq`` counts batches of one session from 0 with no gaps; the
-    columns are those of ``devices.protocol.columns`` for the controller (NaN where not defined)."""
+    columns are those of ``devices.protocol.columns`` for the controller (NaN where not defined).
+    ``wall_time`` relates the device clock to wall time: the runtime's unix time when it published the batch,
+    which is when it had the batch's last sample ``t[-1]``; so sample i came from the device at about
+    ``wall_time - (t[-1] - t[i])`` (0: unknown, from a peer that does not set it)."""
 
     session_id: Id
     seq: Seq
     t: list[float]  # device clock, s
     series: dict[str, list[float]]
+    wall_time: NonNegative = 0.0  # unix time, s, when the runtime published the batch (0: unknown)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -6,12 +6,13 @@ import asyncio
 import json
 import math
 
+import msgspec
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-from backend.live.hub import LiveHub
+from backend.live.hub import LiveHub, telemetry_message
 from backend.sessions.telemetry import decimate_to_rate
 from devices.protocol import TelemetryBatch
 
@@ -83,3 +84,13 @@ def test_decimation_of_a_long_batch_matches_minmax_pairs_in_numpy() -> None:
     buckets = np.array_split(np.asarray(values), 5)  # the reference: each bucket's extremes in time order
     expected = [v for b in buckets for v in sorted((b.min(), b.max()), key=lambda x: list(b).index(x))]
     assert series["x"] == pytest.approx(expected)
+
+
+def test_the_telemetry_message_carries_the_wall_time_of_its_last_sample() -> None:
+    batch = msgspec.structs.replace(_batch(n=50, rate_hz=1000.0), wall_time=1.7e9)
+    full = telemetry_message(batch)
+    assert full["wall_time"] == 1.7e9 and full["t"][-1] == batch.t[-1]
+    slow = telemetry_message(batch, max_rate_hz=100.0)
+    # whatever the decimation keeps, wall_time - (t[-1] - t[i]) is still sample i's wall time
+    assert slow["wall_time"] - (slow["t"][-1] - slow["t"][0]) == pytest.approx(1.7e9 - (batch.t[-1] - batch.t[0]))
+    assert telemetry_message(_batch())["wall_time"] == 0.0  # a runtime that does not stamp: unknown

@@ -76,6 +76,8 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
                 if message["type"] == "telemetry":
                     samples += len(message["t"])
                     seqs.append(message["seq"])
+                    # the runtime stamps each batch with the wall time of its last sample (same machine here)
+                    assert abs(time.time() - message["wall_time"]) < 5.0, message["wall_time"]
                     assert set(message["series"]) >= {"q_ref_0", "q_0", "stiffness_0", "stiffness_ref_0", "tpi", "mode"}
         assert samples > 500, f"only {samples} live samples in 3 s"
         assert seqs == list(range(seqs[0], seqs[0] + len(seqs))), "live batches skipped a sequence number"

@@ -141,3 +141,26 @@ def test_ids_that_would_break_key_expressions_are_refused():
 def test_parse_splits_keys():
     assert keys.parse(keys.session_telemetry("12")) == ("session", "12", "telemetry")
     assert protocol.PROTOCOL_VERSION == 1
+
+
+def test_a_telemetry_batch_wall_time_is_optional_both_ways():
+    """``wall_time`` came later: a batch of a peer that does not send it decodes with 0 (unknown), and a peer
+    whose batch has no such field still decodes one that carries it."""
+    key = keys.session_telemetry("12")
+    stamped = TelemetryBatch(session_id="12", seq=3, t=[0.0, 0.002], series={"q_0": [0.1, 0.2]},
+                             wall_time=1.7e9 + 0.25)
+    assert decode(key, encode(stamped)).wall_time == 1.7e9 + 0.25
+
+    class OldTelemetryBatch(msgspec.Struct, frozen=True, kw_only=True, tag_field="type", tag="telemetry_batch"):
+        protocol_version: int = protocol.PROTOCOL_VERSION
+        session_id: str
+        seq: int
+        t: list[float]
+        series: dict[str, list[float]]
+
+    old = OldTelemetryBatch(session_id="12", seq=3, t=[0.0, 0.002], series={"q_0": [0.1, 0.2]})
+    assert decode(key, msgspec.msgpack.encode(old)).wall_time == 0.0
+    assert msgspec.msgpack.decode(encode(stamped), type=OldTelemetryBatch) == old
+    with pytest.raises(DecodeError) as caught:
+        decode(key, msgspec.msgpack.encode({**msgspec.to_builtins(old), "wall_time": -1.0}))
+    assert caught.value.reason == "invalid"
