@@ -3,6 +3,7 @@
 import { ApiClient, ApiError, browserTokenStore, renewDelayMs } from "./api";
 import { Router, type RouteMatch, type RouteParams } from "./router";
 import type { User } from "./types";
+import type { LatencySummary } from "./latency";
 
 export type RouteName =
   | "login"
@@ -40,6 +41,12 @@ export type PageFn = (root: HTMLElement, ctx: PageContext) => void | Promise<voi
 /** Counters browser tests read (e.g. that live plots receive data). */
 export interface RehabDebug {
   samplesReceived: number;
+  /** Live page: how many times its charts have been drawn. */
+  chartDraws?: number;
+  /** Live page: device sample → drawn on the chart (ms) over the last batches; refreshed every second. */
+  latency?: LatencySummary & { recent: number[] };
+  /** Live page: one redraw's cost, from the charts' update to the last chart drawn (ms). */
+  drawMs?: LatencySummary;
 }
 
 declare global {

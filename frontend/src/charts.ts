@@ -64,6 +64,8 @@ export interface SessionChartsOptions {
   windowSec?: number;
   /** What to draw: the session controller's charts (`sessionLayout`). */
   layout: SessionLayout;
+  /** Called each time the charts have been drawn (the last chart's draw hook: every chart has painted). */
+  onDraw?: () => void;
 }
 
 /**
@@ -184,7 +186,13 @@ export class SessionCharts {
         cursor: { sync: { key: sync.key }, drag: { x: !this.opts.live, y: false } },
         bands: def.bands?.map((b) => ({ series: [b.upper + 1, b.lower + 1] as [number, number], fill: b.fill })),
         plugins: [hLinePlugin(def.hlines ?? [])],
-        hooks: i === 0 ? { draw: [() => this.drawBand()], setScale: [() => this.drawBand()] } : {},
+        hooks: {
+          ...(i === 0 ? { setScale: [() => this.drawBand()] } : {}),
+          draw: [
+            ...(i === 0 ? [() => this.drawBand()] : []),
+            ...(i === this.defs.length - 1 && this.opts.onDraw ? [() => this.opts.onDraw?.()] : []),
+          ],
+        },
       };
       const empty: uPlot.AlignedData = [[], ...def.lines.map(() => [] as number[])];
       return new uPlot(opts, empty, this.containers[i]);

@@ -44,7 +44,8 @@ export function parseLiveMessage(raw: unknown): LiveMessage | null {
         // null (JSON has no NaN) → NaN
         series[k] = v.map((x) => (x === null ? NaN : x));
       }
-      return { type: "telemetry", seq: typeof m.seq === "number" ? m.seq : -1, t: m.t as number[], series };
+      const wallTime = typeof m.wall_time === "number" && Number.isFinite(m.wall_time) && m.wall_time > 0 ? m.wall_time : 0;
+      return { type: "telemetry", seq: typeof m.seq === "number" ? m.seq : -1, t: m.t as number[], series, wallTime };
     }
     case "event":
       if (typeof m.kind !== "string") return null;

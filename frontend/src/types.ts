@@ -198,6 +198,8 @@ export interface LiveTelemetry {
   seq: number;
   t: number[];
   series: Record<string, number[]>;
+  /** The runtime's unix time (s) of the last sample t[n-1], when it published the batch; 0: unknown. */
+  wallTime: number;
 }
 
 export interface LiveEvent extends SessionEvent {

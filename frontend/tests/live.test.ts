@@ -19,6 +19,12 @@ describe("parseLiveMessage", () => {
     expect(s[0]).toBe(0.1);
     expect(Number.isNaN(s[1])).toBe(true);
   });
+  it("takes the batch's wall time, 0 when a runtime does not send it", () => {
+    const stamped = parseLiveMessage({ type: "telemetry", seq: 1, t: [1], series: {}, wall_time: 1.7e9 });
+    expect(stamped).toMatchObject({ wallTime: 1.7e9 });
+    expect(parseLiveMessage({ type: "telemetry", seq: 1, t: [1], series: {} })).toMatchObject({ wallTime: 0 });
+    expect(parseLiveMessage({ type: "telemetry", seq: 1, t: [1], series: {}, wall_time: "x" })).toMatchObject({ wallTime: 0 });
+  });
   it("parses events and status", () => {
     expect(parseLiveMessage({ type: "event", seq: 1, t: 3.5, kind: "mode_changed", message: "to cooperation", data: { to: "cooperation" } })).toEqual({
       type: "event",

@@ -5,6 +5,7 @@ import { SessionCharts } from "../charts";
 import { h, messageBox, setChildren } from "../dom";
 import { summaryRows } from "../summary";
 import { CONNECTION_LABELS, LiveConnection, liveUrl, type ConnectionState } from "../live";
+import { DrawLatency, formatLatency, oldestSampleWallMs, RollingStats } from "../latency";
 import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
 import { describeDefault, displayParam, fieldsFromSchema, withDefaults, type FieldSpec } from "../params";
 import { formatReadout, isKnownController, paramUnits, sessionLayout, type ReadoutDef, type SessionLayout } from "../layouts";
@@ -13,6 +14,8 @@ import { facts, statusBadge, table } from "../ui";
 import { formatDateTime, formatDuration, formatSessionTime, sessionDurationSeconds } from "../units";
 
 export const LIVE_WINDOW_S = 20;
+/** Batches the live latency figure is taken over (about 10 s at the runtimes' 50 batches a second). */
+const LATENCY_WINDOW = 500;
 const MAX_EVENTS_SHOWN = 200;
 
 export async function sessionPage(root: HTMLElement, ctx: PageContext): Promise<void> {
@@ -238,6 +241,8 @@ async function renderLive(
   const stopBtn = h("button", { type: "button", class: "btn btn-danger btn-large", testid: "stop-session" }, "Stop session");
   const stopMsg = messageBox("stop-session-error");
   const modeEl = h("div", { class: "current-mode", testid: "current-mode", "aria-live": "polite", "data-mode": "" }, "Waiting for data…");
+  const latencyEl = h("span", { class: "latency", testid: "live-latency" });
+  latencyEl.hidden = true;
   const elapsedEl = h("span", { testid: "session-elapsed" }, "—");
   const samplesEl = h("span", { testid: "session-samples" }, "0");
   const readoutsEl = h("dl", { class: "readouts" });
@@ -262,7 +267,13 @@ async function renderLive(
         { class: "live-bar card" },
         h("div", { class: "mode-box" }, h("div", { class: "label" }, "Current mode"), modeEl),
         readoutsEl,
-        h("div", { class: "live-controls" }, h("div", { class: "conn-wrap" }, "Stream: ", connEl), stopBtn, stopMsg.el),
+        h(
+          "div",
+          { class: "live-controls" },
+          h("div", { class: "conn-wrap" }, "Stream: ", connEl, latencyEl),
+          stopBtn,
+          stopMsg.el,
+        ),
       ),
       h(
         "div",
@@ -273,6 +284,32 @@ async function renderLive(
       h("section", { class: "card", "aria-labelledby": "ev-title" }, h("h2", { id: "ev-title" }, "Events"), events.el),
     ),
   );
+
+  // End-to-end latency: each live batch from its oldest sample's wall time (the runtime's stamp) to the
+  // moment the charts showing it have been drawn; and what one redraw costs.
+  const latency = new DrawLatency(LATENCY_WINDOW);
+  const drawCost = new RollingStats(300);
+  let updateStartedAt = NaN;
+  window.__rehab.chartDraws = 0;
+  // read on demand by tests; once the page leaves live, the last figures stay
+  const liveFigures = {
+    latency: () => ({ ...latency.stats.summary(), recent: latency.stats.recent() }),
+    drawMs: () => drawCost.summary(),
+  };
+  for (const [name, read] of Object.entries(liveFigures)) {
+    Object.defineProperty(window.__rehab, name, { configurable: true, enumerable: true, get: read });
+  }
+  liveCleanups.push(() => {
+    for (const [name, read] of Object.entries(liveFigures)) {
+      Object.defineProperty(window.__rehab, name, { configurable: true, enumerable: true, writable: true, value: read() });
+    }
+  });
+  const onChartsDrawn = () => {
+    window.__rehab.chartDraws = (window.__rehab.chartDraws ?? 0) + 1;
+    latency.drawn(Date.now());
+    if (Number.isFinite(updateStartedAt)) drawCost.add(performance.now() - updateStartedAt);
+    updateStartedAt = NaN;
+  };
 
   // Charts, readouts and the rolling buffer of the session's layout. A controller
   // with a chart table gets them at once; any other once its column names are known.
@@ -285,7 +322,7 @@ async function renderLive(
   let view: LiveView | null = null;
   let origin = NaN;
   const createView = (layout: SessionLayout): LiveView => {
-    const charts = new SessionCharts({ live: true, windowSec: LIVE_WINDOW_S, layout });
+    const charts = new SessionCharts({ live: true, windowSec: LIVE_WINDOW_S, layout, onDraw: onChartsDrawn });
     liveCleanups.push(() => charts.destroy());
     const readouts = layout.readouts.map((r): [ReadoutDef, HTMLElement] => [r, h("dd", { testid: r.testid }, "—")]);
     setChildren(
@@ -358,6 +395,8 @@ async function renderLive(
     if (!t.length) return;
     // The window fills from the left at the start of a session, then scrolls.
     const x0 = Math.max(buffer.firstT, buffer.lastT - LIVE_WINDOW_S);
+    latency.updating();
+    updateStartedAt = performance.now();
     charts.update(t, (name) => buffer.column(name), [x0, x0 + LIVE_WINDOW_S]);
     setModeDisplay(modeEl, modeInfo(buffer.latest("mode")));
     const latest = (name: string) => buffer.latest(name);
@@ -390,7 +429,9 @@ async function renderLive(
         queue.push(msg);
         return;
       }
-      if (buffer.push(msg.t, msg.series).reset && msg.t.length) setOrigin(msg.t[0]); // device clock restarted
+      const pushed = buffer.push(msg.t, msg.series);
+      if (pushed.reset && msg.t.length) setOrigin(msg.t[0]); // device clock restarted
+      if (pushed.appended) latency.received(oldestSampleWallMs(msg.wallTime, msg.t));
       throttle.request();
     } else if (msg.type === "event") {
       events.add(msg);
@@ -416,6 +457,15 @@ async function renderLive(
     if (connEl.textContent !== text) connEl.textContent = text;
     connEl.dataset.state = connState;
     connEl.className = `conn conn-${connState}`;
+    const lat = latency.stats.summary();
+    const fresh = connState === "open" && lastDataAt && performance.now() - lastDataAt <= 2000;
+    latencyEl.hidden = !(fresh && lat.n);
+    if (!latencyEl.hidden) {
+      latencyEl.textContent = ` · ${formatLatency(lat.p95)}`;
+      latencyEl.title =
+        `Device sample → drawn on the chart, 95th percentile of the last ${lat.n} batches ` +
+        `(median ${formatLatency(lat.p50)}, longest ${formatLatency(lat.max)})`;
+    }
   };
 
   const conn = new LiveConnection(
