@@ -249,8 +249,172 @@ export function decimateMinMax(
 }
 
 /**
- * Limit how often a redraw runs: `request()` schedules `fn` at most once per
- * `minIntervalMs` (20 fps → 50 ms). `clock` and `schedule` are injectable for tests.
+ * Min/max decimation per pixel column, kept up to date as samples arrive
+ * (the live charts). The time axis is cut into columns `windowSec / columns`
+ * seconds wide, aligned on multiples of that width, so that a column never
+ * changes once time has moved past it: a push touches only the newest columns,
+ * and columns older than the window are dropped. Each column holds, per
+ * series, its min and max in the order they occurred; `output()` gives two
+ * points per column (its first and last sample times), one for a column of a
+ * single sample, null where a series has no finite value — the shape of
+ * `decimateMinMax`, at the cost of the columns instead of the samples.
+ */
+export class ColumnDecimator {
+  private width: number;
+  private cap = 0;
+  private head = 0; // ring index of the oldest column
+  private count = 0;
+  private key!: Float64Array; // column number (floor(t / width))
+  private tFirst!: Float64Array;
+  private tLast!: Float64Array;
+  private samples!: Uint32Array;
+  private minV!: Float64Array[];
+  private maxV!: Float64Array[];
+  private minAt!: Uint32Array[]; // sample ordinal in the column of the first min / max
+  private maxAt!: Uint32Array[];
+
+  constructor(
+    readonly series: number,
+    readonly windowSec: number,
+    private cols: number,
+  ) {
+    if (!(windowSec > 0)) throw new Error("windowSec must be positive");
+    this.width = windowSec / Math.max(1, Math.floor(cols));
+    this.allocate(Math.max(16, Math.floor(cols) + 4));
+  }
+
+  /** Columns across the window. */
+  get columns(): number {
+    return this.cols;
+  }
+
+  /** Columns held (≤ columns + 1). */
+  get length(): number {
+    return this.count;
+  }
+
+  /** Forget everything; with `columns`, change their number (the plot's width changed). */
+  reset(columns?: number): void {
+    if (columns !== undefined && columns !== this.cols) {
+      this.cols = Math.max(1, Math.floor(columns));
+      this.width = this.windowSec / this.cols;
+      if (this.cols + 4 > this.cap) this.allocate(this.cols + 4);
+    }
+    this.head = 0;
+    this.count = 0;
+  }
+
+  private allocate(cap: number): void {
+    this.cap = cap;
+    this.key = new Float64Array(cap);
+    this.tFirst = new Float64Array(cap);
+    this.tLast = new Float64Array(cap);
+    this.samples = new Uint32Array(cap);
+    this.minV = Array.from({ length: this.series }, () => new Float64Array(cap));
+    this.maxV = Array.from({ length: this.series }, () => new Float64Array(cap));
+    this.minAt = Array.from({ length: this.series }, () => new Uint32Array(cap));
+    this.maxAt = Array.from({ length: this.series }, () => new Uint32Array(cap));
+    this.head = 0;
+    this.count = 0;
+  }
+
+  /**
+   * Add samples: times `t` (s, increasing, after those pushed before; others are
+   * skipped) and one array per series. Columns that end before the newest time
+   * minus the window are dropped.
+   */
+  push(t: ArrayLike<number>, ys: ReadonlyArray<ArrayLike<number>>): void {
+    const n = t.length;
+    for (let i = 0; i < n; i++) {
+      const ti = t[i];
+      if (!Number.isFinite(ti)) continue;
+      let last = this.count ? (this.head + this.count - 1) % this.cap : -1;
+      if (last >= 0 && ti <= this.tLast[last]) continue;
+      const k = Math.floor(ti / this.width);
+      if (last < 0 || k !== this.key[last]) {
+        if (this.count === this.cap) {
+          // full: the window holds at most columns + 1 of the cap's columns + 4, so the oldest is outside it
+          this.head = (this.head + 1) % this.cap;
+          this.count--;
+        }
+        last = (this.head + this.count) % this.cap;
+        this.count++;
+        this.key[last] = k;
+        this.tFirst[last] = ti;
+        this.samples[last] = 0;
+        for (let s = 0; s < this.series; s++) {
+          this.minV[s][last] = Infinity;
+          this.maxV[s][last] = -Infinity;
+        }
+      }
+      const ord = this.samples[last]++;
+      this.tLast[last] = ti;
+      for (let s = 0; s < this.series; s++) {
+        const y = ys[s];
+        const v = y && i < y.length ? y[i] : NaN;
+        if (!Number.isFinite(v)) continue;
+        if (v < this.minV[s][last]) {
+          this.minV[s][last] = v;
+          this.minAt[s][last] = ord;
+        }
+        if (v > this.maxV[s][last]) {
+          this.maxV[s][last] = v;
+          this.maxAt[s][last] = ord;
+        }
+      }
+    }
+    this.trim();
+  }
+
+  private trim(): void {
+    if (!this.count) return;
+    const newest = this.tLast[(this.head + this.count - 1) % this.cap];
+    const cutoff = newest - this.windowSec;
+    while (this.count > 1 && this.tLast[this.head] < cutoff) {
+      this.head = (this.head + 1) % this.cap;
+      this.count--;
+    }
+  }
+
+  /** The columns as plot points, times minus `origin`. */
+  output(origin = 0): Decimated {
+    const x: number[] = [];
+    const ys: (number | null)[][] = Array.from({ length: this.series }, () => []);
+    for (let c = 0; c < this.count; c++) {
+      const i = (this.head + c) % this.cap;
+      const single = this.samples[i] === 1;
+      x.push(this.tFirst[i] - origin);
+      if (!single) x.push(this.tLast[i] - origin);
+      for (let s = 0; s < this.series; s++) {
+        const out = ys[s];
+        const lo = this.minV[s][i];
+        const hi = this.maxV[s][i];
+        if (lo === Infinity) {
+          out.push(null);
+          if (!single) out.push(null);
+        } else if (single) {
+          out.push(lo);
+        } else if (this.minAt[s][i] <= this.maxAt[s][i]) {
+          out.push(lo, hi);
+        } else {
+          out.push(hi, lo);
+        }
+      }
+    }
+    return { x, ys };
+  }
+}
+
+/**
+ * Redraws in animation frames: after `request()`, `fn` runs in the next
+ * animation frame — once however many requests came before it, and not
+ * sooner than `minIntervalMs` after the last run (frame timestamps; a frame
+ * too early waits for the next one). The default, 15 ms, draws every frame of
+ * a 60 Hz display and caps faster displays near 60 fps; new data arriving at
+ * the runtimes' 50 batches a second then gives ~50 fps. (A timer before the
+ * frame, as this was first written, left the frame rate at the timer's
+ * interval plus up to one frame: 50 ms gave 12–20 fps.) `frame` and `cancel`
+ * are injectable for tests.
  */
 export class FrameThrottle {
   private last = -Infinity;
@@ -260,24 +424,28 @@ export class FrameThrottle {
 
   constructor(
     private readonly fn: () => void,
-    private readonly minIntervalMs = 50,
-    private readonly clock: () => number = () => performance.now(),
-    private readonly schedule: (cb: () => void, ms: number) => unknown = (cb, ms) => setTimeout(cb, ms),
-    private readonly cancel: (h: unknown) => void = (h) => clearTimeout(h as ReturnType<typeof setTimeout>),
+    private readonly minIntervalMs = 15,
+    private readonly frame: (cb: (ts: number) => void) => unknown = (cb) => requestAnimationFrame(cb),
+    private readonly cancel: (h: unknown) => void = (h) => cancelAnimationFrame(h as number),
   ) {}
 
   request(): void {
     if (this.pending || this.stopped) return;
     this.pending = true;
-    const wait = Math.max(0, this.last + this.minIntervalMs - this.clock());
-    this.handle = this.schedule(() => {
-      this.pending = false;
-      this.handle = null;
-      if (this.stopped) return;
-      this.last = this.clock();
-      this.fn();
-    }, wait);
+    this.handle = this.frame(this.onFrame);
   }
+
+  private readonly onFrame = (ts: number): void => {
+    this.handle = null;
+    if (this.stopped) return;
+    if (ts - this.last < this.minIntervalMs) {
+      this.handle = this.frame(this.onFrame); // too soon after the last run: the next frame
+      return;
+    }
+    this.pending = false;
+    this.last = ts;
+    this.fn();
+  };
 
   dispose(): void {
     this.stopped = true;

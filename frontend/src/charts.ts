@@ -3,10 +3,10 @@
 // layout (layouts.ts); this module only renders it.
 
 import uPlot from "uplot";
-import { decimateMinMax } from "./buffer";
-import { h, setChildren } from "./dom";
+import { ColumnDecimator, decimateMinMax } from "./buffer";
+import { h } from "./dom";
 import { computeModeSegments, layoutModeBand, MODES, type ModeSegment } from "./modes";
-import { deriveColumns, layoutLines, resolveRange, type ChartDef, type ColumnSource, type HLine, type RangeRule, type SessionLayout } from "./layouts";
+import { deriveColumns, layoutLines, resolveRange, type ChartDef, type ColumnSource, type Extract, type HLine, type RangeRule, type SessionLayout } from "./layouts";
 
 export type { ColumnSource } from "./layouts";
 export { thresholdsFromParams, type ThresholdParams } from "./layouts";
@@ -58,6 +58,13 @@ function formatTimeTick(v: number, span: number): string {
   return `${+v.toFixed(span < 5 ? 2 : 1)} s`;
 }
 
+/** What the live charts draw from: the rolling window (a `RollingBuffer`). */
+export interface LiveSource {
+  readonly length: number;
+  times(): Float64Array;
+  column(name: string): Float64Array | undefined;
+}
+
 export interface SessionChartsOptions {
   /** Live: x shows the last `windowSec` seconds; review: the whole session. */
   live: boolean;
@@ -89,6 +96,8 @@ export class SessionCharts {
   private segments: ModeSegment[] = [];
   private destroyed = false;
   private scratch: Float64Array[] = [];
+  /** Live: the window's samples, min/max-decimated per pixel column as they arrive. */
+  private live: { source: LiveSource; dec: ColumnDecimator; extracts: Extract[]; scratch: Float64Array[] } | null = null;
 
   constructor(private readonly opts: SessionChartsOptions) {
     this.defs = opts.layout.charts;
@@ -252,6 +261,64 @@ export class SessionCharts {
     if (!this.opts.live) queueMicrotask(() => this.showLatest());
   }
 
+  /** The plot's width in CSS pixels: one decimation column each (100 … 1500). */
+  private columnsWanted(): number {
+    const plotW = (this.plots[0]?.bbox.width ?? 0) / (devicePixelRatio || 1) || this.width();
+    return Math.max(100, Math.min(1500, Math.floor(plotW)));
+  }
+
+  /**
+   * Live: draw from `source`, the rolling window; tell the charts of each
+   * append (`appended`), then `drawLive` redraws at the cost of the plot's
+   * pixel columns rather than of the window's samples.
+   */
+  attach(source: LiveSource): void {
+    const windowSec = this.opts.windowSec ?? 20;
+    const extracts: Extract[] = [...this.lines.map((l) => l.value), { col: "mode" }]; // the band's mode last
+    this.live = { source, dec: new ColumnDecimator(extracts.length, windowSec, this.columnsWanted()), extracts, scratch: [] };
+    this.appended(source.length, true);
+  }
+
+  /** The source appended its last `count` samples (`reset`: it was cleared before them). */
+  appended(count: number, reset = false): void {
+    const live = this.live;
+    if (!live || this.destroyed) return;
+    if (reset) live.dec.reset();
+    const n = live.source.length;
+    const k = Math.min(count, n);
+    if (k <= 0) return;
+    const from = n - k;
+    const t = live.source.times().subarray(from);
+    const col = (name: string) => live.source.column(name)?.subarray(from);
+    if (!live.scratch.length || live.scratch[0].length < k) {
+      const cap = Math.max(64, 2 ** Math.ceil(Math.log2(k + 1)));
+      live.scratch = live.extracts.map(() => new Float64Array(cap));
+    }
+    const values = deriveColumns(k, col, live.extracts, live.scratch);
+    live.dec.push(t, values);
+  }
+
+  /** Live: redraw the window `xRange` (device times) from the decimated columns. */
+  drawLive(xRange: [number, number]): void {
+    const live = this.live;
+    if (!live || this.destroyed || !this.plots.length) return;
+    if (Number.isNaN(this.origin) && live.source.length) this.origin = live.source.times()[0];
+    const columns = this.columnsWanted();
+    if (columns !== live.dec.columns) {
+      live.dec.reset(columns); // the plot's width changed: decimate the window again
+      this.appended(live.source.length);
+    }
+    this.xRange = xRange;
+    const dec = live.dec.output(this.originOr0);
+    this.segments = computeModeSegments(dec.x, dec.ys[this.lines.length]);
+    this.plots.forEach((p, i) => {
+      const def = this.defs[i];
+      const first = this.lineStart[i];
+      p.setData([dec.x, ...def.lines.map((_l, j) => dec.ys[first + j])], true);
+    });
+    this.showLatest();
+  }
+
   /** With the pointer off a chart, its legend shows the newest values. */
   private showLatest(): void {
     if (this.destroyed) return;
@@ -272,21 +339,26 @@ export class SessionCharts {
     const xMin = p.scales.x.min ?? 0;
     const xMax = p.scales.x.max ?? 1;
     const blocks = layoutModeBand(this.segments, xMin, xMax, width);
-    setChildren(
-      this.bandInner,
-      blocks.map((b) =>
-        h(
-          "div",
-          {
-            class: `mode-block mode-${b.mode.key}${b.transition ? " transition" : ""}`,
-            style: `left:${b.left.toFixed(1)}px;width:${b.width.toFixed(1)}px;background:${b.mode.color}`,
-            title: b.title,
-            "data-mode": b.mode.key,
-          },
-          b.label ? h("span", { class: "mode-label" }, b.transition ? `▸ ${b.label}` : b.label) : null,
-        ),
-      ),
-    );
+    // the band's blocks are updated in place (a live chart redraws it every frame: no new nodes each time)
+    const kids = this.bandInner.children;
+    blocks.forEach((b, i) => {
+      let el = kids[i] as HTMLElement | undefined;
+      if (!el) {
+        el = h("div", null, h("span", { class: "mode-label" }));
+        this.bandInner.append(el);
+      }
+      const cls = `mode-block mode-${b.mode.key}${b.transition ? " transition" : ""}`;
+      if (el.className !== cls) el.className = cls;
+      const style = `left:${b.left.toFixed(1)}px;width:${b.width.toFixed(1)}px;background:${b.mode.color}`;
+      if (el.getAttribute("style") !== style) el.setAttribute("style", style);
+      if (el.title !== b.title) el.title = b.title;
+      if (el.dataset.mode !== b.mode.key) el.dataset.mode = b.mode.key;
+      const label = el.firstElementChild as HTMLElement;
+      const text = b.label ? (b.transition ? `▸ ${b.label}` : b.label) : "";
+      if (label.textContent !== text) label.textContent = text;
+      label.hidden = !text;
+    });
+    while (kids.length > blocks.length) kids[kids.length - 1].remove();
     const changes = blocks.filter((b) => b.transition).length;
     const last = blocks[blocks.length - 1];
     this.band.setAttribute(

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { decimateMinMax, FrameThrottle, RollingBuffer } from "../src/buffer";
+import { ColumnDecimator, decimateMinMax, FrameThrottle, RollingBuffer } from "../src/buffer";
 
 const range = (a: number, b: number, step = 1) => {
   const out: number[] = [];
@@ -132,46 +132,169 @@ describe("decimateMinMax", () => {
 });
 
 describe("FrameThrottle", () => {
-  it("runs at most once per interval however often it is asked", () => {
+  /** A display refreshing every `periodMs`: frame callbacks run at its ticks. */
+  const display = (periodMs: number) => {
     let now = 0;
-    const timers: Array<{ at: number; cb: () => void }> = [];
-    let runs = 0;
-    const th = new FrameThrottle(
-      () => runs++,
-      50,
-      () => now,
-      (cb, ms) => {
-        const t = { at: now + ms, cb };
-        timers.push(t);
-        return t;
+    let queued: Array<(ts: number) => void> = [];
+    return {
+      frame: (cb: (ts: number) => void) => {
+        queued.push(cb);
+        return cb;
       },
-      (h) => timers.splice(timers.indexOf(h as { at: number; cb: () => void }), 1),
-    );
-    const advance = (ms: number) => {
-      const end = now + ms;
-      for (;;) {
-        timers.sort((a, b) => a.at - b.at);
-        const next = timers[0];
-        if (!next || next.at > end) break;
-        timers.shift();
-        now = next.at;
-        next.cb();
-      }
-      now = end;
+      cancel: (h: unknown) => {
+        queued = queued.filter((cb) => cb !== h);
+      },
+      get queued() {
+        return queued.length;
+      },
+      /** Advance `ms`, calling `each` every `everyMs` (new data) and the frame callbacks at each tick. */
+      run(ms: number, everyMs: number, each: () => void) {
+        const end = now + ms;
+        let nextData = now;
+        let nextTick = Math.floor(now / periodMs) * periodMs + periodMs;
+        while (Math.min(nextData, nextTick) <= end) {
+          if (nextData <= nextTick) {
+            now = nextData;
+            each();
+            nextData += everyMs;
+          } else {
+            now = nextTick;
+            const due = queued;
+            queued = [];
+            for (const cb of due) cb(now);
+            nextTick += periodMs;
+          }
+        }
+        now = end;
+      },
     };
-    // 50 messages/s for 1 s → each asks for a redraw
-    for (let i = 0; i < 50; i++) {
-      th.request();
-      advance(20);
-    }
-    expect(runs).toBeGreaterThanOrEqual(18);
-    expect(runs).toBeLessThanOrEqual(21);
+  };
+
+  it("draws every frame that has new data, once however many batches came", () => {
+    const d = display(1000 / 60);
+    let runs = 0;
+    const th = new FrameThrottle(() => runs++, 15, d.frame, d.cancel);
+    d.run(1000, 20, () => th.request()); // 50 batches a second
+    expect(runs).toBeGreaterThanOrEqual(48); // ~one draw per batch: ≥ 30 fps with room
+    expect(runs).toBeLessThanOrEqual(50);
+    runs = 0;
+    d.run(1000, 2, () => th.request()); // a request every 2 ms: at most one draw per frame
+    expect(runs).toBeGreaterThanOrEqual(58);
+    expect(runs).toBeLessThanOrEqual(60);
+  });
+
+  it("keeps the minimum interval on a fast display", () => {
+    const d = display(1000 / 144);
+    let runs = 0;
+    const th = new FrameThrottle(() => runs++, 15, d.frame, d.cancel);
+    d.run(1000, 2, () => th.request());
+    expect(runs).toBeGreaterThanOrEqual(45); // every third 144 Hz frame (20.8 ms)
+    expect(runs).toBeLessThanOrEqual(67);
+  });
+
+  it("does nothing once disposed", () => {
+    const d = display(1000 / 60);
+    let runs = 0;
+    const th = new FrameThrottle(() => runs++, 15, d.frame, d.cancel);
     th.request();
     th.dispose();
-    advance(100);
-    const after = runs;
-    th.request();
-    advance(100);
-    expect(runs).toBe(after);
+    expect(d.queued).toBe(0);
+    d.run(100, 20, () => th.request());
+    expect(runs).toBe(0);
+  });
+});
+
+describe("ColumnDecimator", () => {
+  // 1 kHz for 25 s: a slow sine, a one-sample spike and a series with a gap
+  const rate = 1000;
+  const t = Array.from({ length: 25 * rate }, (_, i) => i / rate);
+  const sine = t.map((x) => Math.sin(2 * Math.PI * 0.5 * x));
+  const spike = t.map((_, i) => (i === 23_456 ? 9 : 0));
+  const gappy = t.map((x, i) => (x > 21 && x < 22 ? NaN : i % 7));
+
+  const feed = (d: ColumnDecimator, batch: number) => {
+    for (let i = 0; i < t.length; i += batch) {
+      const j = Math.min(t.length, i + batch);
+      d.push(t.slice(i, j), [sine.slice(i, j), spike.slice(i, j), gappy.slice(i, j)]);
+    }
+  };
+
+  it("keeps each pixel column's min and max, in order, over the last window", () => {
+    const d = new ColumnDecimator(3, 10, 1000); // 10 s across 1000 columns: 10 ms each
+    feed(d, 20);
+    const out = d.output();
+    expect(d.length).toBeLessThanOrEqual(1001);
+    expect(out.x[0]).toBeGreaterThanOrEqual(25 - 0.001 - 10 - 0.01);
+    expect(out.x[out.x.length - 1]).toBeCloseTo(24.999, 9);
+    for (let k = 1; k < out.x.length; k++) expect(out.x[k]).toBeGreaterThanOrEqual(out.x[k - 1]);
+    // the brute force: every sample of the window in its 10 ms column
+    const cols = new Map<number, number[]>();
+    for (let i = 0; i < t.length; i++) {
+      const key = Math.floor(t[i] / 0.01);
+      if (t[i] >= out.x[0]) (cols.get(key) ?? cols.set(key, []).get(key)!).push(i);
+    }
+    expect(out.x.length).toBe(2 * cols.size);
+    let p = 0;
+    for (const idx of cols.values()) {
+      const vals = idx.map((i) => sine[i]);
+      const lo = Math.min(...vals);
+      const hi = Math.max(...vals);
+      const pair = [out.ys[0][p], out.ys[0][p + 1]];
+      const loFirst = vals.indexOf(lo) <= vals.indexOf(hi);
+      expect(pair).toEqual(loFirst ? [lo, hi] : [hi, lo]);
+      expect(out.x[p]).toBe(t[idx[0]]);
+      expect(out.x[p + 1]).toBe(t[idx[idx.length - 1]]);
+      p += 2;
+    }
+    expect(Math.max(...(out.ys[1] as number[]))).toBe(9); // the one-sample spike survives
+    // the gap shows as nulls, not as a line across it
+    const inGap = out.x.map((x, k) => (x > 21.01 && x < 21.99 ? out.ys[2][k] : 0));
+    expect(inGap.filter((v) => v === null).length).toBeGreaterThan(150);
+  });
+
+  it("gives the same columns however the samples are batched", () => {
+    const a = new ColumnDecimator(3, 20, 700);
+    const b = new ColumnDecimator(3, 20, 700);
+    feed(a, 20);
+    feed(b, 997);
+    expect(a.output(3)).toEqual(b.output(3));
+    expect(a.output(3).x[0]).toBeCloseTo(a.output().x[0] - 3, 9); // times relative to the origin
+  });
+
+  it("matches decimateMinMax when the columns are the buckets", () => {
+    // 8 samples per column of 1/128 s, exact in binary: equal-count buckets are the same groups
+    const d = new ColumnDecimator(1, 1, 128);
+    const tt = Array.from({ length: 1024 }, (_, i) => i / 1024);
+    const yy = tt.map((x, i) => Math.cos(40 * x) + (i % 3));
+    d.push(tt, [yy]);
+    const ref = decimateMinMax(tt, [yy], 128);
+    const out = d.output();
+    expect(out.x).toEqual(ref.x);
+    expect(out.ys[0]).toEqual(ref.ys[0]);
+  });
+
+  it("skips stale samples, and starts again on reset with a new width", () => {
+    const d = new ColumnDecimator(1, 10, 10);
+    d.push([1, 2, 3], [[1, 2, 3]]);
+    d.push([2.5, 3, 4], [[9, 9, 4]]); // 2.5 and 3 are not after 3: skipped
+    expect(d.output().ys[0]).toEqual([1, 2, 3, 4]);
+    d.reset(20);
+    expect(d.columns).toBe(20);
+    expect(d.output().x).toEqual([]);
+    d.push([0.1, 0.2], [[5, 6]]);
+    expect(d.output()).toEqual({ x: [0.1, 0.2], ys: [[5, 6]] });
+  });
+
+  it("makes room when the plot gets wider", () => {
+    const d = new ColumnDecimator(1, 10, 10);
+    d.push([1, 2], [[1, 2]]);
+    d.reset(500);
+    const tt = Array.from({ length: 2000 }, (_, i) => i / 200); // 10 s at 200 Hz: 4 samples per 20 ms column
+    d.push(tt, [tt.map((_, i) => i)]);
+    const out = d.output();
+    expect(d.length).toBe(500);
+    expect(out.x.length).toBe(1000);
+    expect(out.ys[0].slice(0, 4)).toEqual([0, 3, 4, 7]);
+    expect(out.ys[0][999]).toBe(1999);
   });
 });

@@ -333,11 +333,19 @@ async function renderLive(
     setChildren(chartsSlot, charts.el);
     charts.mount();
     if (Number.isFinite(origin)) charts.setOrigin(origin);
-    view = { layout, charts, buffer: new RollingBuffer(layout.columns, LIVE_WINDOW_S, 32768), readouts };
+    const buffer = new RollingBuffer(layout.columns, LIVE_WINDOW_S, 32768);
+    charts.attach(buffer);
+    view = { layout, charts, buffer, readouts };
     return view;
   };
   const units = paramUnits(ctl?.params_schema);
   const viewFor = (names: readonly string[]): LiveView => view ?? createView(sessionLayout(session.controller, params, names, units));
+  /** Into the rolling window, and the charts' per-column decimation. */
+  const pushTo = (v: LiveView, t: ArrayLike<number>, series: Record<string, ArrayLike<number | null>>) => {
+    const pushed = v.buffer.push(t, series);
+    if (pushed.appended || pushed.reset) v.charts.appended(pushed.appended, pushed.reset);
+    return pushed;
+  };
   const setOrigin = (t0: number) => {
     if (!Number.isFinite(t0)) return;
     origin = t0;
@@ -397,7 +405,7 @@ async function renderLive(
     const x0 = Math.max(buffer.firstT, buffer.lastT - LIVE_WINDOW_S);
     latency.updating();
     updateStartedAt = performance.now();
-    charts.update(t, (name) => buffer.column(name), [x0, x0 + LIVE_WINDOW_S]);
+    charts.drawLive([x0, x0 + LIVE_WINDOW_S]);
     setModeDisplay(modeEl, modeInfo(buffer.latest("mode")));
     const latest = (name: string) => buffer.latest(name);
     for (const [r, dd] of view.readouts) {
@@ -406,7 +414,7 @@ async function renderLive(
     }
     samplesEl.textContent = String(liveSamples);
   };
-  const throttle = new FrameThrottle(() => requestAnimationFrame(draw), 50);
+  const throttle = new FrameThrottle(draw);
   liveCleanups.push(() => throttle.dispose());
 
   let backfilled = false;
@@ -423,13 +431,13 @@ async function renderLive(
         if (msg.seq > lastSeq) lastSeq = msg.seq;
       }
       if (Number.isNaN(origin) && msg.t.length) setOrigin(msg.t[0]);
-      const { buffer } = viewFor(Object.keys(msg.series ?? {}));
+      const live = viewFor(Object.keys(msg.series ?? {}));
       if (!backfilled) {
         if (!queue.length && msg.t.length) backfill(msg.t[0]);
         queue.push(msg);
         return;
       }
-      const pushed = buffer.push(msg.t, msg.series);
+      const pushed = pushTo(live, msg.t, msg.series);
       if (pushed.reset && msg.t.length) setOrigin(msg.t[0]); // device clock restarted
       if (pushed.appended) latency.received(oldestSampleWallMs(msg.wallTime, msg.t));
       throttle.request();
@@ -509,7 +517,7 @@ async function renderLive(
         while (i0 < tel.t.length && tel.t[i0] < tNow - LIVE_WINDOW_S) i0++;
         const series: Record<string, Array<number | null>> = {};
         for (const [k, v] of Object.entries(tel.series ?? {})) series[k] = v.slice(i0);
-        viewFor(Object.keys(series)).buffer.push(tel.t.slice(i0), series);
+        pushTo(viewFor(Object.keys(series)), tel.t.slice(i0), series);
       })
       .catch(() => {
         /* no backfill: the live stream fills the window */
@@ -517,7 +525,7 @@ async function renderLive(
       .finally(() => {
         if (ended) return;
         backfilled = true;
-        for (const m of queue.splice(0)) viewFor(Object.keys(m.series ?? {})).buffer.push(m.t, m.series);
+        for (const m of queue.splice(0)) pushTo(viewFor(Object.keys(m.series ?? {})), m.t, m.series);
         throttle.request();
       });
   }
