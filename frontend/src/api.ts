@@ -6,6 +6,7 @@ import type {
   Calibration,
   ControllerInfo,
   Device,
+  ForcedMode,
   Page,
   Patient,
   PatientCreate,
@@ -439,6 +440,14 @@ export class ApiClient {
   }
   stopSession(id: number): Promise<Session> {
     return this.request("POST", `/sessions/${encodeURIComponent(id)}/stop`);
+  }
+  /** Force an assistance mode of a running session, or give it back to the controller with "auto". */
+  setSessionMode(id: number, mode: ForcedMode): Promise<Session> {
+    return this.request("PUT", `/sessions/${encodeURIComponent(id)}/mode`, { json: { mode } });
+  }
+  /** E-stop: the runtime latches the device's stop first; the session ends faulted. */
+  estopSession(id: number): Promise<Session> {
+    return this.request("POST", `/sessions/${encodeURIComponent(id)}/estop`);
   }
   /**
    * Recorded telemetry, decimated server-side to `maxPoints`. `start`/`end`

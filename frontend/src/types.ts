@@ -4,6 +4,10 @@
 
 export type Role = "admin" | "clinician" | "therapist";
 
+/** What a therapist may force on a running session ("auto": the controller decides). */
+export type ForcedMode = "auto" | "patient_in_charge" | "cooperation" | "robot_in_charge";
+export const FORCED_MODES: readonly ForcedMode[] = ["auto", "patient_in_charge", "cooperation", "robot_in_charge"];
+
 export interface User {
   id: number;
   username: string;

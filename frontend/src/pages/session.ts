@@ -9,7 +9,7 @@ import { DrawLatency, formatLatency, oldestSampleWallMs, RollingStats } from "..
 import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
 import { describeDefault, displayParam, fieldsFromSchema, withDefaults, type FieldSpec } from "../params";
 import { formatReadout, isKnownController, paramUnits, sessionLayout, type ReadoutDef, type SessionLayout } from "../layouts";
-import { LIVE_STATUSES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
+import { FORCED_MODES, LIVE_STATUSES, type ControllerInfo, type ForcedMode, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
 import { facts, statusBadge, table } from "../ui";
 import { formatDateTime, formatDuration, formatSessionTime, sessionDurationSeconds } from "../units";
 
@@ -243,6 +243,12 @@ async function renderLive(
   const modeEl = h("div", { class: "current-mode", testid: "current-mode", "aria-live": "polite", "data-mode": "" }, "Waiting for data…");
   const latencyEl = h("span", { class: "latency", testid: "live-latency" });
   latencyEl.hidden = true;
+  const modeSelect = h(
+    "select",
+    { id: "mode-select", testid: "mode-select" },
+    FORCED_MODES.map((m) => h("option", { value: m }, m === "auto" ? "Auto (the controller decides)" : modeByKey(m).label)),
+  );
+  const estopBtn = h("button", { type: "button", class: "btn btn-estop btn-large", testid: "estop-session", title: "Emergency stop: the device stops at once and the session ends faulted" }, "E-stop");
   const elapsedEl = h("span", { testid: "session-elapsed" }, "—");
   const samplesEl = h("span", { testid: "session-samples" }, "0");
   const readoutsEl = h("dl", { class: "readouts" });
@@ -265,13 +271,19 @@ async function renderLive(
       h(
         "div",
         { class: "live-bar card" },
-        h("div", { class: "mode-box" }, h("div", { class: "label" }, "Current mode"), modeEl),
+        h(
+          "div",
+          { class: "mode-box" },
+          h("div", { class: "label" }, "Current mode"),
+          modeEl,
+          h("div", { class: "mode-force" }, h("label", { for: "mode-select" }, "Force"), modeSelect),
+        ),
         readoutsEl,
         h(
           "div",
           { class: "live-controls" },
           h("div", { class: "conn-wrap" }, "Stream: ", connEl, latencyEl),
-          stopBtn,
+          h("div", { class: "live-buttons" }, stopBtn, estopBtn),
           stopMsg.el,
         ),
       ),
@@ -310,6 +322,24 @@ async function renderLive(
     if (Number.isFinite(updateStartedAt)) drawCost.add(performance.now() - updateStartedAt);
     updateStartedAt = NaN;
   };
+
+  // The forced mode, as the last forced_mode event set it (from this page or another one).
+  let modeRequest: ForcedMode | null = null;
+  const showForcedMode = (e: SessionEvent) => {
+    const to = e.kind === "forced_mode" ? e.data?.["to"] : undefined;
+    if (typeof to === "string" && (FORCED_MODES as readonly string[]).includes(to) && modeRequest === null) {
+      modeSelect.value = to;
+      modeSelect.dataset.mode = to;
+    }
+  };
+  modeSelect.value = "auto";
+  modeSelect.dataset.mode = "auto";
+  const role = ctx.app.user?.role;
+  const canForce = !role || role === "clinician" || role === "therapist";
+  if (!canForce) {
+    modeSelect.disabled = true;
+    modeSelect.title = "Clinicians and therapists may force a mode";
+  }
 
   // Charts, readouts and the rolling buffer of the session's layout. A controller
   // with a chart table gets them at once; any other once its column names are known.
@@ -382,7 +412,11 @@ async function renderLive(
   api
     .getEvents(session.id, ctx.signal)
     .then((list) => {
-      if (!ended) for (const e of list) events.add(e);
+      if (ended) return;
+      for (const e of list) {
+        events.add(e);
+        showForcedMode(e);
+      }
     })
     .catch(() => {
       /* live events still arrive; the list is best-effort */
@@ -443,6 +477,7 @@ async function renderLive(
       throttle.request();
     } else if (msg.type === "event") {
       events.add(msg);
+      showForcedMode(msg);
       if (msg.kind === "mode_changed" && msg.data) {
         const to = msg.data["to"] ?? msg.data["mode"];
         if (to !== undefined && !view?.buffer.length) setModeDisplay(modeEl, modeByKey(to));
@@ -555,6 +590,57 @@ async function renderLive(
         describeError(e, {
           409: "The session is no longer running: reload the page to see its final state.",
           504: "The runtime did not confirm the stop: press Stop again; if it still fails, use the device's emergency stop.",
+        }),
+      );
+    }
+  });
+
+  modeSelect.addEventListener("change", async () => {
+    const mode = modeSelect.value as ForcedMode;
+    const before = modeSelect.dataset.mode ?? "auto";
+    modeRequest = mode;
+    modeSelect.disabled = true;
+    stopMsg.clear();
+    try {
+      await api.setSessionMode(session.id, mode);
+      if (ended) return;
+      modeSelect.dataset.mode = mode; // the forced_mode event follows on the live stream
+    } catch (e) {
+      if (ended) return;
+      modeSelect.value = before;
+      stopMsg.error(
+        describeError(e, {
+          403: "Only clinicians and therapists may force a mode.",
+          409: "The session is no longer running: reload the page to see its final state.",
+        }),
+      );
+    } finally {
+      modeRequest = null;
+      if (!ended) modeSelect.disabled = !canForce || estopBtn.disabled;
+    }
+  });
+
+  estopBtn.addEventListener("click", async () => {
+    estopBtn.disabled = true;
+    stopBtn.disabled = true;
+    modeSelect.disabled = true;
+    estopBtn.textContent = "Stopping…";
+    stopMsg.clear();
+    try {
+      const s = await api.estopSession(session.id);
+      if (ended) return;
+      setStatus(s.status);
+      if (!LIVE_STATUSES.includes(s.status)) void toReview(s.status, s);
+    } catch (e) {
+      if (ended) return;
+      estopBtn.disabled = false;
+      stopBtn.disabled = false;
+      modeSelect.disabled = !canForce;
+      estopBtn.textContent = "E-stop";
+      stopMsg.error(
+        describeError(e, {
+          409: "The session is no longer running: reload the page to see its final state.",
+          504: "The runtime did not confirm the E-stop: use the device's own emergency stop button now.",
         }),
       );
     }

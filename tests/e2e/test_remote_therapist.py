@@ -1,0 +1,120 @@
+"""Two browser contexts on one live session: the therapist who runs it, and a remote therapist signed in
+separately who forces the assistance mode. Both see the change and its event; an E-stop from the first ends
+the session faulted on both pages."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+from benchmarks.stack import DEMO_PASSWORD, Stack
+from tests.e2e.helpers import sign_in
+
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(300)]  # two browser pages on a shared machine
+
+LABELS = {"patient_in_charge": "Patient in charge", "cooperation": "Cooperation", "robot_in_charge": "Robot in charge"}
+
+
+def _wait_for(predicate, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def _context_page(browser, errors: list[str], name: str):
+    context = browser.new_context(viewport={"width": 1200, "height": 850})
+    page = context.new_page()
+    page.on("pageerror", lambda exc: errors.append(f"{name}: {exc}"))
+    return context, page
+
+
+def _remote_therapist(stack: Stack) -> tuple[str, int]:
+    """A second therapist account (the demo clinic has one), created by the admin: its name and id."""
+    username = f"remote-therapist-{time.monotonic_ns() % 1_000_000}"
+    with stack.client("admin") as admin:
+        response = admin.post("/api/v1/users", json={"username": username, "full_name": "Remote Therapist",
+                                                     "role": "therapist", "password": DEMO_PASSWORD})
+        assert response.status_code == 201, response.text
+    return username, response.json()["id"]
+
+
+def _shows_mode(page, mode: str) -> bool:
+    """The page shows `mode` forced: the selector, the current mode, the forced_mode event, the band's label."""
+    if page.get_by_test_id("mode-select").input_value() != mode:
+        return False
+    if page.get_by_test_id("current-mode").get_attribute("data-mode") != mode:
+        return False
+    events = page.get_by_test_id("events-list").locator("li.event-forced_mode")
+    if not events.count() or f"set to {mode}" not in events.first.inner_text():
+        return False
+    labels = page.get_by_test_id("mode-band").locator(f'.mode-block[data-mode="{mode}"] .mode-label')
+    return any(LABELS[mode] in labels.nth(i).inner_text() for i in range(labels.count()))
+
+
+def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack, browser, tmp_path):
+    errors: list[str] = []
+    context_a, at_device = _context_page(browser, errors, "therapist")
+    context_b, remote = _context_page(browser, errors, "remote")
+    try:
+        # the therapist starts a session from the new-session page
+        sign_in(stack, at_device, without_3d_view=True)
+        at_device.goto(f"{stack.url}/sessions/new")
+        at_device.get_by_test_id("new-session-patient").select_option(index=1)
+        device = at_device.get_by_test_id("new-session-device")
+        _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
+        device.select_option("pvsed-1")
+        at_device.get_by_test_id("start-session").click()
+        at_device.wait_for_url(re.compile(r"/sessions/\d+$"), timeout=10_000)
+        session_url = at_device.url
+
+        # the remote therapist, signed in on their own, opens the same session
+        remote_user, remote_id = _remote_therapist(stack)
+        sign_in(stack, remote, remote_user, without_3d_view=True)
+        remote.goto(session_url)
+        for page in (at_device, remote):
+            page.get_by_test_id("chart-angles").locator("canvas").first.wait_for(timeout=15_000)
+            _wait_for(lambda p=page: p.get_by_test_id("current-mode").get_attribute("data-mode") in LABELS, 15,
+                      "the current mode")
+            assert page.get_by_test_id("mode-select").input_value() == "auto"
+        # each page draws its own stream: both show a latency next to the connection state
+        for page in (at_device, remote):
+            _wait_for(lambda p=page: p.get_by_test_id("live-latency").is_visible(), 10, "the latency figure")
+
+        # the remote therapist forces a mode the law is not in now
+        now = remote.get_by_test_id("current-mode").get_attribute("data-mode")
+        forced = "patient_in_charge" if now == "robot_in_charge" else "robot_in_charge"
+        remote.get_by_test_id("mode-select").select_option(forced)
+        for page in (remote, at_device):
+            _wait_for(lambda p=page: _shows_mode(p, forced), 20, f"{forced} on both pages")
+        at_device.screenshot(path=str(tmp_path / "therapist-mode-forced.png"), full_page=True)
+        remote.screenshot(path=str(tmp_path / "remote-mode-forced.png"), full_page=True)
+        event = remote.get_by_test_id("events-list").locator("li.event-forced_mode").first.inner_text()
+        assert "(was auto)" in event, event
+        session_id = session_url.rstrip("/").rsplit("/", 1)[-1]
+        with stack.client("admin") as admin:  # and the audit trail says who forced it
+            entries = admin.get("/api/v1/audit", params={"action": "session.set_mode", "entity_id": session_id}).json()
+        assert [e["user_id"] for e in entries["items"]] == [remote_id], entries
+
+        # E-stop from the therapist's page: both pages end on the faulted session
+        at_device.get_by_test_id("estop-session").click()
+        for page in (at_device, remote):
+            _wait_for(lambda p=page: p.get_by_test_id("session-status").inner_text().strip().lower() == "faulted",
+                      15, "the faulted status")
+            banner = page.get_by_role("alert").filter(has_text="ended with a fault")
+            banner.wait_for(timeout=10_000)
+            assert "E-stop" in banner.inner_text(), banner.inner_text()
+            kinds = [k.lower() for k in page.get_by_test_id("events-list").locator("li .event-kind").all_inner_texts()]
+            assert "estop" in kinds and "forced mode" in kinds, kinds
+        at_device.screenshot(path=str(tmp_path / "therapist-estop.png"), full_page=True)
+        remote.screenshot(path=str(tmp_path / "remote-estop.png"), full_page=True)
+    finally:
+        context_a.close()
+        context_b.close()
+        with stack.client("therapist") as client:  # the E-stop latched the device: ready it for the next test
+            client.post("/api/v1/devices/pvsed-1/reset")
+    assert not errors, f"uncaught errors in the pages: {errors}"
