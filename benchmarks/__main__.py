@@ -13,6 +13,7 @@ from pathlib import Path
 from benchmarks import (
     closed_loop,
     controller_ticks,
+    live_dashboard,
     recorder_load,
     recording,
     review,
@@ -98,10 +99,17 @@ def _session_list(quick: bool) -> dict:
     return session_list.run(sessions=session_list.SESSIONS, seconds=15.0)
 
 
+def _live_dashboard(quick: bool) -> dict:
+    seconds = 3.0 if quick else 10.0
+    print(f"live dashboard in headless Chromium with a 1 kHz device (latency, frame rate, CPU; {seconds:g} s with "
+          f"10 s and with 20 s of data in the window)…", flush=True)
+    return live_dashboard.run(seconds=seconds)
+
+
 SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _simulators_paced,
             "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording,
             "runtime_timing": _runtime_timing, "recorder_load": _recorder_load, "review": _review,
-            "session_list": _session_list}
+            "session_list": _session_list, "live_dashboard": _live_dashboard}
 
 
 def main() -> int:
