@@ -6,8 +6,9 @@ No simulator runs at 1 kHz by default (``devices.sim.kinds``: every kind's contr
 the platform's bus; the backend finds it on the bus like any device. Its runtime sends 50 batches of 20
 samples a second. Its watchdog is widened to 0.5 s (500 periods): with the browser, the rest of the
 platform and other work on two shared cores, 20 periods (20 ms) and even 40 tripped it within seconds in
-some runs, ending the session; this measures the dashboard, not the control loop (``runtime_timing`` does). The page keeps a 20 s window (``LIVE_WINDOW_S``); the figures are taken once 10 s and
-once 20 s of 1 kHz data are in it.
+some runs, ending the session; this measures the dashboard, not the control loop (``runtime_timing`` does).
+The page keeps a 20 s window (``LIVE_WINDOW_S``); the figures are taken once 10 s and once 20 s of 1 kHz
+data are in it.
 
 Figures per phase, over ``seconds`` of wall time (the page's own counters, ``window.__rehab``):
 - ``latency_ms``: per batch, its oldest sample's wall time (the runtime's ``wall_time`` stamp minus the
@@ -15,12 +16,15 @@ Figures per phase, over ``seconds`` of wall time (the page's own counters, ``win
   browser and the runtime read the same clock here (one machine).
 - ``charts_fps``: draws of the charts per second; ``raf_hz``: requestAnimationFrame callbacks per second (the
   browser's frame rate: what the charts could reach).
-- ``draw_ms``: one redraw, from the charts' update (decimation included) to the last chart drawn.
+- ``draw_ms``: one redraw, from the charts' update (decimation included) to the last chart drawn (the
+  page's last 300 redraws).
 - ``cpu``: the renderer's main thread busy (CDP ``Performance.getMetrics``: ``TaskDuration``, of it
   ``ScriptDuration`` and layout + style) and the renderer process's CPU (``ProcessTime``), in CPU seconds
   per wall second; and ``main_thread_busy_wall``, its tasks in wall time: far above the CPU figure, the
   main thread is waiting for a CPU (a loaded machine), and frames come late whatever the page does.
 - the machine's load average before and after: other work on a two-core machine moves every figure.
+
+The benchmark then opens the page again with its 3D view (the test spares it): ``window_20s_with_3d_view``.
 
 ``python -m benchmarks --only live_dashboard``; ``tests/e2e/test_live_performance.py`` runs the same
 measurement and writes it as a JSON artifact.
@@ -149,14 +153,23 @@ def measure(page, seconds: float) -> dict:
     time.sleep(0.5)
     load_before = os.getloadavg()
     m0, w0, c0, t0 = _metrics(cpu), _metrics(clock), page.evaluate(_COUNTERS), time.monotonic()
-    time.sleep(seconds)
+    # the page keeps its last 500 latencies (~10 s): read them every few seconds, the new ones by their count
+    window: list[float] = []
+    seen = c0["latency"]["count"] if c0["latency"] else 0
+    end = t0 + seconds
+    while True:
+        time.sleep(max(0.0, min(4.0, end - time.monotonic())))
+        latency = page.evaluate("window.__rehab.latency || null")
+        if latency:
+            new = latency["count"] - seen
+            window += latency["recent"][-new:] if new > 0 else []
+            seen = latency["count"]
+        if time.monotonic() >= end:
+            break
     m1, w1, c1, wall = _metrics(cpu), _metrics(clock), page.evaluate(_COUNTERS), time.monotonic() - t0
     load_after = os.getloadavg()
     cpu.detach()
     clock.detach()
-
-    new = (c1["latency"]["count"] - c0["latency"]["count"]) if c0["latency"] and c1["latency"] else 0
-    window = c1["latency"]["recent"][-new:] if new else []
 
     def per_s(name: str, a: dict = m0, b: dict = m1) -> float | None:
         if name not in a or name not in b:
@@ -206,13 +219,28 @@ def measure_session_page(page, base_url: str, session_id: int, seconds: float) -
     return result
 
 
-def sign_in(page, base_url: str, username: str = "therapist") -> None:
-    page.route("**/viewer/**", lambda route: route.abort())  # the charts alone: no 3D view
+def sign_in(page, base_url: str, username: str = "therapist", with_3d_view: bool = False) -> None:
+    if not with_3d_view:
+        page.route("**/viewer/**", lambda route: route.abort())  # the charts alone: no 3D view
     page.goto(f"{base_url}/login")
     page.get_by_test_id("login-username").fill(username)
     page.get_by_test_id("login-password").fill(DEMO_PASSWORD)
     page.get_by_test_id("login-submit").click()
     page.wait_for_url(re.compile(r".*/patients$"), timeout=10_000)
+
+
+def _with_3d_view(browser, base_url: str, session_id: int, seconds: float) -> dict:
+    """The same page with its 3D view (viser, software WebGL in headless Chromium), in the same renderer."""
+    context = browser.new_context(viewport={"width": 1200, "height": 850})
+    try:
+        page = context.new_page()
+        sign_in(page, base_url, with_3d_view=True)
+        page.goto(f"{base_url}/sessions/{session_id}")
+        page.frame_locator('[data-testid="viewer-frame"]').locator("canvas").first.wait_for(timeout=30_000)
+        wait_samples(page, int(30 * FAST_RATE_HZ), timeout=120)  # well past the 3D view's start-up
+        return measure(page, seconds)
+    finally:
+        context.close()
 
 
 def run(seconds: float = 10.0) -> dict:
@@ -231,11 +259,16 @@ def run(seconds: float = 10.0) -> dict:
                 with sync_playwright() as playwright:
                     browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
                     try:
-                        page = browser.new_context(viewport={"width": 1200, "height": 850}).new_page()
+                        context = browser.new_context(viewport={"width": 1200, "height": 850})
+                        page = context.new_page()
                         sign_in(page, stack.url)
                         session_id = start_session(stack, FAST_DEVICE)
                         try:
-                            return measure_session_page(page, stack.url, session_id, seconds)
+                            result = measure_session_page(page, stack.url, session_id, seconds)
+                            context.close()
+                            result["window_20s_with_3d_view"] = _with_3d_view(browser, stack.url, session_id,
+                                                                              seconds)
+                            return result
                         finally:
                             stop_session(stack, session_id)
                     finally:
