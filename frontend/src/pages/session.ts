@@ -5,18 +5,21 @@ import { SessionCharts } from "../charts";
 import { h, messageBox, setChildren } from "../dom";
 import { summaryRows } from "../summary";
 import { CONNECTION_LABELS, LiveConnection, liveUrl, type ConnectionState } from "../live";
+import { DrawLatency, formatLatency, oldestSampleWallMs, RollingStats } from "../latency";
 import { modeByKey, modeInfo, modeShares, MODES, type ModeInfo } from "../modes";
 import { describeDefault, displayParam, fieldsFromSchema, withDefaults, type FieldSpec } from "../params";
 import { formatReadout, isKnownController, paramUnits, sessionLayout, type ReadoutDef, type SessionLayout } from "../layouts";
 import { viewLegend } from "../view3d";
 import { clampTime, formatReplayTime, KEY_STEP_S, keyTime, PAGE_STEP_S, PLAY_TICK_MS, ReplayClock, replayReadouts, ReplaySeeker, SPEEDS } from "../replay";
-import { LIVE_STATUSES, type ControllerInfo, type LiveMessage, type LiveTelemetry, type ReplayFrame, type Session, type SessionEvent, type Telemetry } from "../types";
+import { FORCED_MODES, LIVE_STATUSES, type ControllerInfo, type ForcedMode, type LiveMessage, type LiveTelemetry, type ReplayFrame, type Session, type SessionEvent, type Telemetry } from "../types";
 import { facts, statusBadge, table } from "../ui";
 import { formatDateTime, formatDuration, formatSessionTime, sessionDurationSeconds } from "../units";
 
 export const LIVE_WINDOW_S = 20;
 /** Width of the review's charts on paper (CSS px): A4 portrait inside the print stylesheet's 12 mm margins. */
 const PRINT_CHART_WIDTH = 680;
+/** Batches the live latency figure is taken over (about 10 s at the runtimes' 50 batches a second). */
+const LATENCY_WINDOW = 500;
 const MAX_EVENTS_SHOWN = 200;
 
 export async function sessionPage(root: HTMLElement, ctx: PageContext): Promise<void> {
@@ -247,6 +250,14 @@ async function renderLive(
   const stopBtn = h("button", { type: "button", class: "btn btn-danger btn-large", testid: "stop-session" }, "Stop session");
   const stopMsg = messageBox("stop-session-error");
   const modeEl = h("div", { class: "current-mode", testid: "current-mode", "aria-live": "polite", "data-mode": "" }, "Waiting for data…");
+  const latencyEl = h("span", { class: "latency", testid: "live-latency" });
+  latencyEl.hidden = true;
+  const modeSelect = h(
+    "select",
+    { id: "mode-select", testid: "mode-select" },
+    FORCED_MODES.map((m) => h("option", { value: m }, m === "auto" ? "Auto (the controller decides)" : modeByKey(m).label)),
+  );
+  const estopBtn = h("button", { type: "button", class: "btn btn-estop btn-large", testid: "estop-session", title: "Emergency stop: the device stops at once and the session ends faulted" }, "E-stop");
   const elapsedEl = h("span", { testid: "session-elapsed" }, "—");
   const samplesEl = h("span", { testid: "session-samples" }, "0");
   const readoutsEl = h("dl", { class: "readouts" });
@@ -269,9 +280,21 @@ async function renderLive(
       h(
         "div",
         { class: "live-bar card" },
-        h("div", { class: "mode-box" }, h("div", { class: "label" }, "Current mode"), modeEl),
+        h(
+          "div",
+          { class: "mode-box" },
+          h("div", { class: "label" }, "Current mode"),
+          modeEl,
+          h("div", { class: "mode-force" }, h("label", { for: "mode-select" }, "Force"), modeSelect),
+        ),
         readoutsEl,
-        h("div", { class: "live-controls" }, h("div", { class: "conn-wrap" }, "Stream: ", connEl), stopBtn, stopMsg.el),
+        h(
+          "div",
+          { class: "live-controls" },
+          h("div", { class: "conn-wrap" }, "Stream: ", connEl, latencyEl),
+          h("div", { class: "live-buttons" }, stopBtn, estopBtn),
+          stopMsg.el,
+        ),
       ),
       h(
         "div",
@@ -282,6 +305,50 @@ async function renderLive(
       h("section", { class: "card", "aria-labelledby": "ev-title" }, h("h2", { id: "ev-title" }, "Events"), events.el),
     ),
   );
+
+  // End-to-end latency: each live batch from its oldest sample's wall time (the runtime's stamp) to the
+  // moment the charts showing it have been drawn; and what one redraw costs.
+  const latency = new DrawLatency(LATENCY_WINDOW);
+  const drawCost = new RollingStats(300);
+  let updateStartedAt = NaN;
+  window.__rehab.chartDraws = 0;
+  // read on demand by tests; once the page leaves live, the last figures stay
+  const liveFigures = {
+    latency: () => ({ ...latency.stats.summary(), recent: latency.stats.recent() }),
+    drawMs: () => drawCost.summary(),
+  };
+  for (const [name, read] of Object.entries(liveFigures)) {
+    Object.defineProperty(window.__rehab, name, { configurable: true, enumerable: true, get: read });
+  }
+  liveCleanups.push(() => {
+    for (const [name, read] of Object.entries(liveFigures)) {
+      Object.defineProperty(window.__rehab, name, { configurable: true, enumerable: true, writable: true, value: read() });
+    }
+  });
+  const onChartsDrawn = () => {
+    window.__rehab.chartDraws = (window.__rehab.chartDraws ?? 0) + 1;
+    latency.drawn(Date.now());
+    if (Number.isFinite(updateStartedAt)) drawCost.add(performance.now() - updateStartedAt);
+    updateStartedAt = NaN;
+  };
+
+  // The forced mode, as the last forced_mode event set it (from this page or another one).
+  let modeRequest: ForcedMode | null = null;
+  const showForcedMode = (e: SessionEvent) => {
+    const to = e.kind === "forced_mode" ? e.data?.["to"] : undefined;
+    if (typeof to === "string" && (FORCED_MODES as readonly string[]).includes(to) && modeRequest === null) {
+      modeSelect.value = to;
+      modeSelect.dataset.mode = to;
+    }
+  };
+  modeSelect.value = "auto";
+  modeSelect.dataset.mode = "auto";
+  const role = ctx.app.user?.role;
+  const canForce = !role || role === "clinician" || role === "therapist";
+  if (!canForce) {
+    modeSelect.disabled = true;
+    modeSelect.title = "Clinicians and therapists may force a mode";
+  }
 
   // Charts, readouts and the rolling buffer of the session's layout. A controller
   // with a chart table gets them at once; any other once its column names are known.
@@ -294,7 +361,7 @@ async function renderLive(
   let view: LiveView | null = null;
   let origin = NaN;
   const createView = (layout: SessionLayout): LiveView => {
-    const charts = new SessionCharts({ live: true, windowSec: LIVE_WINDOW_S, layout });
+    const charts = new SessionCharts({ live: true, windowSec: LIVE_WINDOW_S, layout, onDraw: onChartsDrawn });
     liveCleanups.push(() => charts.destroy());
     const readouts = layout.readouts.map((r): [ReadoutDef, HTMLElement] => [r, h("dd", { testid: r.testid }, "—")]);
     setChildren(
@@ -305,11 +372,19 @@ async function renderLive(
     setChildren(chartsSlot, charts.el);
     charts.mount();
     if (Number.isFinite(origin)) charts.setOrigin(origin);
-    view = { layout, charts, buffer: new RollingBuffer(layout.columns, LIVE_WINDOW_S, 32768), readouts };
+    const buffer = new RollingBuffer(layout.columns, LIVE_WINDOW_S, 32768);
+    charts.attach(buffer);
+    view = { layout, charts, buffer, readouts };
     return view;
   };
   const units = paramUnits(ctl?.params_schema);
   const viewFor = (names: readonly string[]): LiveView => view ?? createView(sessionLayout(session.controller, params, names, units));
+  /** Into the rolling window, and the charts' per-column decimation. */
+  const pushTo = (v: LiveView, t: ArrayLike<number>, series: Record<string, ArrayLike<number | null>>) => {
+    const pushed = v.buffer.push(t, series);
+    if (pushed.appended || pushed.reset) v.charts.appended(pushed.appended, pushed.reset);
+    return pushed;
+  };
   const setOrigin = (t0: number) => {
     if (!Number.isFinite(t0)) return;
     origin = t0;
@@ -346,7 +421,11 @@ async function renderLive(
   api
     .getEvents(session.id, ctx.signal)
     .then((list) => {
-      if (!ended) for (const e of list) events.add(e);
+      if (ended) return;
+      for (const e of list) {
+        events.add(e);
+        showForcedMode(e);
+      }
     })
     .catch(() => {
       /* live events still arrive; the list is best-effort */
@@ -367,7 +446,9 @@ async function renderLive(
     if (!t.length) return;
     // The window fills from the left at the start of a session, then scrolls.
     const x0 = Math.max(buffer.firstT, buffer.lastT - LIVE_WINDOW_S);
-    charts.update(t, (name) => buffer.column(name), [x0, x0 + LIVE_WINDOW_S]);
+    latency.updating();
+    updateStartedAt = performance.now();
+    charts.drawLive([x0, x0 + LIVE_WINDOW_S]);
     setModeDisplay(modeEl, modeInfo(buffer.latest("mode")));
     const latest = (name: string) => buffer.latest(name);
     for (const [r, dd] of view.readouts) {
@@ -376,7 +457,7 @@ async function renderLive(
     }
     samplesEl.textContent = String(liveSamples);
   };
-  const throttle = new FrameThrottle(() => requestAnimationFrame(draw), 50);
+  const throttle = new FrameThrottle(draw);
   liveCleanups.push(() => throttle.dispose());
 
   let backfilled = false;
@@ -393,16 +474,19 @@ async function renderLive(
         if (msg.seq > lastSeq) lastSeq = msg.seq;
       }
       if (Number.isNaN(origin) && msg.t.length) setOrigin(msg.t[0]);
-      const { buffer } = viewFor(Object.keys(msg.series ?? {}));
+      const live = viewFor(Object.keys(msg.series ?? {}));
       if (!backfilled) {
         if (!queue.length && msg.t.length) backfill(msg.t[0]);
         queue.push(msg);
         return;
       }
-      if (buffer.push(msg.t, msg.series).reset && msg.t.length) setOrigin(msg.t[0]); // device clock restarted
+      const pushed = pushTo(live, msg.t, msg.series);
+      if (pushed.reset && msg.t.length) setOrigin(msg.t[0]); // device clock restarted
+      if (pushed.appended) latency.received(oldestSampleWallMs(msg.wallTime, msg.t));
       throttle.request();
     } else if (msg.type === "event") {
       events.add(msg);
+      showForcedMode(msg);
       if (msg.kind === "mode_changed" && msg.data) {
         const to = msg.data["to"] ?? msg.data["mode"];
         if (to !== undefined && !view?.buffer.length) setModeDisplay(modeEl, modeByKey(to));
@@ -425,6 +509,15 @@ async function renderLive(
     if (connEl.textContent !== text) connEl.textContent = text;
     connEl.dataset.state = connState;
     connEl.className = `conn conn-${connState}`;
+    const lat = latency.stats.summary();
+    const fresh = connState === "open" && lastDataAt && performance.now() - lastDataAt <= 2000;
+    latencyEl.hidden = !(fresh && lat.n);
+    if (!latencyEl.hidden) {
+      latencyEl.textContent = ` · ${formatLatency(lat.p95)}`;
+      latencyEl.title =
+        `Device sample → drawn on the chart, 95th percentile of the last ${lat.n} batches ` +
+        `(median ${formatLatency(lat.p50)}, longest ${formatLatency(lat.max)})`;
+    }
   };
 
   const conn = new LiveConnection(
@@ -468,7 +561,7 @@ async function renderLive(
         while (i0 < tel.t.length && tel.t[i0] < tNow - LIVE_WINDOW_S) i0++;
         const series: Record<string, Array<number | null>> = {};
         for (const [k, v] of Object.entries(tel.series ?? {})) series[k] = v.slice(i0);
-        viewFor(Object.keys(series)).buffer.push(tel.t.slice(i0), series);
+        pushTo(viewFor(Object.keys(series)), tel.t.slice(i0), series);
       })
       .catch(() => {
         /* no backfill: the live stream fills the window */
@@ -476,7 +569,7 @@ async function renderLive(
       .finally(() => {
         if (ended) return;
         backfilled = true;
-        for (const m of queue.splice(0)) viewFor(Object.keys(m.series ?? {})).buffer.push(m.t, m.series);
+        for (const m of queue.splice(0)) pushTo(viewFor(Object.keys(m.series ?? {})), m.t, m.series);
         throttle.request();
       });
   }
@@ -506,6 +599,57 @@ async function renderLive(
         describeError(e, {
           409: "The session is no longer running: reload the page to see its final state.",
           504: "The runtime did not confirm the stop: press Stop again; if it still fails, use the device's emergency stop.",
+        }),
+      );
+    }
+  });
+
+  modeSelect.addEventListener("change", async () => {
+    const mode = modeSelect.value as ForcedMode;
+    const before = modeSelect.dataset.mode ?? "auto";
+    modeRequest = mode;
+    modeSelect.disabled = true;
+    stopMsg.clear();
+    try {
+      await api.setSessionMode(session.id, mode);
+      if (ended) return;
+      modeSelect.dataset.mode = mode; // the forced_mode event follows on the live stream
+    } catch (e) {
+      if (ended) return;
+      modeSelect.value = before;
+      stopMsg.error(
+        describeError(e, {
+          403: "Only clinicians and therapists may force a mode.",
+          409: "The session is no longer running: reload the page to see its final state.",
+        }),
+      );
+    } finally {
+      modeRequest = null;
+      if (!ended) modeSelect.disabled = !canForce || estopBtn.disabled;
+    }
+  });
+
+  estopBtn.addEventListener("click", async () => {
+    estopBtn.disabled = true;
+    stopBtn.disabled = true;
+    modeSelect.disabled = true;
+    estopBtn.textContent = "Stopping…";
+    stopMsg.clear();
+    try {
+      const s = await api.estopSession(session.id);
+      if (ended) return;
+      setStatus(s.status);
+      if (!LIVE_STATUSES.includes(s.status)) void toReview(s.status, s);
+    } catch (e) {
+      if (ended) return;
+      estopBtn.disabled = false;
+      stopBtn.disabled = false;
+      modeSelect.disabled = !canForce;
+      estopBtn.textContent = "E-stop";
+      stopMsg.error(
+        describeError(e, {
+          409: "The session is no longer running: reload the page to see its final state.",
+          504: "The runtime did not confirm the E-stop: use the device's own emergency stop button now.",
         }),
       );
     }
