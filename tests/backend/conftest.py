@@ -144,7 +144,7 @@ def _empty_all_tables(engine: Engine) -> None:
             conn.execute(text(f"TRUNCATE {quoted} RESTART IDENTITY CASCADE"))
         else:
             triggers = conn.execute(text("SELECT name, sql FROM sqlite_master WHERE type = 'trigger'")).all()
-            for name, _sql in triggers:
+            for name, _ddl in triggers:
                 conn.execute(text(f'DROP TRIGGER "{name}"'))
             conn.execute(text("PRAGMA foreign_keys=OFF"))
             for name in names:
@@ -152,8 +152,8 @@ def _empty_all_tables(engine: Engine) -> None:
             if "sqlite_sequence" in inspect(conn).get_table_names():
                 conn.execute(text("DELETE FROM sqlite_sequence"))
             conn.execute(text("PRAGMA foreign_keys=ON"))
-            for _name, sql in triggers:
-                conn.execute(text(sql))
+            for _name, ddl in triggers:
+                conn.execute(text(ddl))
 
 
 @pytest.fixture(params=BACKENDS)
