@@ -9,6 +9,7 @@ the node's last message (a label's text). Screenshots of the 3D views are saved 
 from __future__ import annotations
 
 import contextlib
+from decimal import ROUND_HALF_UP, Decimal
 import math
 import re
 import time
@@ -68,6 +69,12 @@ def stop(stack: Stack, ids: dict[str, int]) -> None:
                 assert client.post(f"/api/v1/sessions/{session}/stop").status_code == 200
 
 
+def one_decimal(x: float) -> str:
+    """As JavaScript's toFixed(1) writes it: the double's exact value rounded half up (44.25 → 44.3, where
+    Python's format rounds half to even)."""
+    return str(Decimal(x).quantize(Decimal("0.1"), rounding=ROUND_HALF_UP))
+
+
 def wait_for(predicate, timeout: float, what: str):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -87,15 +94,22 @@ def viewer_of(page):
     return frame
 
 
+def current(where):
+    """A page's viser frame as it is now (the page may have put a new iframe in since), or a frame as given."""
+    if hasattr(where, "get_by_test_id"):
+        return where.get_by_test_id("viewer-frame").element_handle(timeout=10_000).content_frame()
+    return where
+
+
 def node(frame, name: str) -> list[float] | None:
-    return frame.evaluate("""(name) => {
+    return current(frame).evaluate("""(name) => {
         const ref = window.__viserMutable && window.__viserMutable.nodeRefFromName[name];
         return ref ? [ref.position.x, ref.position.y, ref.position.z] : null;
     }""", name)
 
 
 def label(frame, name: str) -> str | None:
-    return frame.evaluate("""(name) => {
+    return current(frame).evaluate("""(name) => {
         const node = window.__viserSceneTree && window.__viserSceneTree.getState()[name];
         return node ? node.message.props.text : null;
     }""", name)
@@ -125,7 +139,9 @@ def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, s
             sign_in(stack_2dof, page)
             page.goto(f"{stack_2dof.url}/sessions/{sessions[controller]}")
             pages[controller] = page
-        frames = {controller: viewer_of(page) for controller, page in pages.items()}
+        for page in pages.values():
+            viewer_of(page)
+        frames = pages  # each query finds the page's viser frame anew: a re-rendered iframe detaches the old one
         first = {c: node(f, "/arm2/hand") for c, f in frames.items()}
         for controller, frame in frames.items():  # both open at once; software WebGL on 2 cores draws slowly
             _, kind = CASES[controller]
@@ -171,12 +187,13 @@ def test_the_review_replay_slider_moves_the_recorded_arm(stack_2dof: Stack, sess
         wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() in ENDED, 30,
                  "the session's end")  # stopped; any end replays (a loaded machine may trip a watchdog)
         replay = page.get_by_test_id("replay")
-        frame = viewer_of(page)
+        viewer_of(page)
+        frame = page  # found anew at each query, as above
         wait_for(lambda: replay.get_attribute("data-ready") == "true", 30, "the first replayed frame")
         slider = page.get_by_test_id("replay-slider")
         duration = float(slider.get_attribute("max"))
         assert duration > 7.0
-        assert page.get_by_test_id("replay-time-text").inner_text() == f"0.0 s of {duration:.1f} s"
+        assert page.get_by_test_id("replay-time-text").inner_text() == f"0.0 s of {one_decimal(duration)} s"
 
         def shown_t() -> float:
             return float(replay.get_attribute("data-shown-t") or "nan")
@@ -194,7 +211,7 @@ def test_the_review_replay_slider_moves_the_recorded_arm(stack_2dof: Stack, sess
         slider.focus()
         page.keyboard.press("End")
         wait_for(lambda: abs(shown_t() - duration) < 1e-6, 10, "the end of the recording")
-        assert slider.get_attribute("aria-valuetext") == f"{duration:.1f} s of {duration:.1f} s"
+        assert slider.get_attribute("aria-valuetext") == f"{one_decimal(duration)} s of {one_decimal(duration)} s"
         wait_for(lambda: node(frame, "/arm2/hand") != start, 5, "the arm at the end")
         check_hand_matches_readouts()
         end = node(frame, "/arm2/hand")
