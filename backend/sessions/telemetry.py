@@ -135,6 +135,9 @@ def _envelopes_from_samples(db: Session, chunk_ids: list[int], low: float,
         query = select(TelemetryChunk.id, TelemetryChunk.data, TelemetryChunk.columns, TelemetryChunk.n_samples)
         for chunk in db.execute(query.where(TelemetryChunk.id.in_(chunk_ids[i:i + 500]))):
             t, block = decode_block(chunk.data, len(chunk.columns), chunk.n_samples)
+            if t[0] >= low and t[-1] <= high:  # a chunk recorded without an envelope, whole in the window
+                out[chunk.id] = envelope_of(t, block)
+                continue
             inside = (t >= low) & (t <= high)
             out[chunk.id] = envelope_of(t[inside], block[:, inside]) if inside.any() else None
     return out
