@@ -7,8 +7,9 @@ The **envelope** of a chunk (``telemetry_envelopes``, written with the chunk) is
 of it without its samples: the chunk split into ``k`` sub-buckets of consecutive samples (``SUB_BUCKETS``,
 ~50 ms each in a 1 s chunk at 1 kHz; as many as samples in a shorter chunk) and, per sub-bucket, the time
 of its first and last sample and, per series, its minimum and maximum (NaN ignored; NaN when the sub-bucket
-has no value) and whether the minimum came first (the first occurrence of each; a tie counts as first).
-Stored uncompressed, little-endian (compressing the float extremes gains little; see ``encode_envelope``)::
+has no value) and whether the minimum came first (the first occurrence of each; true when one sample is both).
+Stored uncompressed (zlib saves about a tenth of the float extremes' bytes), little-endian; 5,851 bytes for
+34 series and 20 sub-buckets, beside ~120 KB of chunk data::
 
     version u16 = 1 · k u16 · c u16 (series, in ``columns`` order)
     t_first f64[k] · t_last f64[k] · min f32[c][k] · max f32[c][k] · min_first bits[c·k] (numpy packbits)
@@ -128,8 +129,8 @@ def envelope_of(t: np.ndarray, block: np.ndarray, k: int = SUB_BUCKETS) -> Envel
     flat = block.ravel()
     shape = (c, k)
     return Envelope(t_first=np.asarray(t[starts], np.float64), t_last=np.asarray(t[last], np.float64),
-                    low=flat[i_min].reshape(shape).astype(np.float32), high=flat[i_max].reshape(shape).astype(np.float32),
-                    min_first=(i_min <= i_max).reshape(shape))
+                    low=flat[i_min].reshape(shape).astype(np.float32),
+                    high=flat[i_max].reshape(shape).astype(np.float32), min_first=(i_min <= i_max).reshape(shape))
 
 
 @lru_cache(maxsize=64)

@@ -93,7 +93,8 @@ def load_decimated(db: Session, session_id: int, start: float | None = None, end
     stored = [row.data is not None for row in rows]
     k = np.array([int.from_bytes(row.data[2:4], "little") if has else min(SUB_BUCKETS, row.n_samples)
                   for row, has in zip(rows, stored)])
-    if width <= 0 or _samples_in(t0, t1, n, low, high) <= max_points or width < _sub_bucket_s(t0, t1, n, k):
+    if (not math.isfinite(width) or width <= 0 or _samples_in(t0, t1, n, low, high) <= max_points
+            or width < _sub_bucket_s(t0, t1, n, k)):
         return minmax_decimate(*load(db, session_id, start, end), max_points)
 
     parsed: dict[str, list[str]] = {}  # the chunks of a session mostly share one list of columns: parsed once

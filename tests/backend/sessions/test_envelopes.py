@@ -280,7 +280,8 @@ def test_chunks_recorded_without_an_envelope_give_the_same_plot(recorded, missin
     db, pk, t, series = recorded
     windows = [(None, None, 2000), (30.0, 110.0, 1000), (T0, T0 + 119.0, 600)]
     before = [telemetry.load_decimated(db, pk, start, end, max_points=m) for start, end, m in windows]
-    ids = db.scalars(select(TelemetryChunk.id).where(TelemetryChunk.session_id == pk).order_by(TelemetryChunk.seq)).all()
+    ids = db.scalars(select(TelemetryChunk.id).where(TelemetryChunk.session_id == pk)
+                     .order_by(TelemetryChunk.seq)).all()
     gone = ids if missing == "all" else ids[::3]
     db.execute(delete(TelemetryEnvelope).where(TelemetryEnvelope.chunk_id.in_(gone)))
     db.commit()
