@@ -6,6 +6,7 @@ sample; chunks recorded without an envelope."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import numpy as np
@@ -273,6 +274,10 @@ def test_a_window_holding_few_samples_comes_back_whole(recorded) -> None:
     assert set(out) == set(series) and all(np.array_equal(out[name], series_w[name], equal_nan=True) for name in series)
     t_out, out, decimated = telemetry.load_decimated(db, pk, 500.0, 600.0, max_points=2000)  # after the end
     assert not decimated and t_out.size == 0
+    for start, end in [(float("nan"), None), (None, float("nan")), (-math.inf, math.inf), (90.0, 30.0)]:
+        t_out, out, decimated = telemetry.load_decimated(db, pk, start, end, max_points=2000)
+        expected_t, expected, expected_flag = telemetry.minmax_decimate(*telemetry.load(db, pk, start, end), 2000)
+        assert decimated == expected_flag and t_out.size == expected_t.size, (start, end)
 
 
 @pytest.mark.parametrize("missing", ["all", "every_third"])
