@@ -93,7 +93,8 @@ def load_decimated(db: Session, session_id: int, start: float | None = None, end
     stored = [row.data is not None for row in rows]
     k = np.array([int.from_bytes(row.data[2:4], "little") if has else min(SUB_BUCKETS, row.n_samples)
                   for row, has in zip(rows, stored)])
-    if width <= 0 or _samples_in(t0, t1, n, low, high) <= max_points or width < _sub_bucket_s(t0, t1, n, k):
+    if (not math.isfinite(width) or width <= 0 or _samples_in(t0, t1, n, low, high) <= max_points
+            or width < _sub_bucket_s(t0, t1, n, k)):
         return minmax_decimate(*load(db, session_id, start, end), max_points)
 
     parsed: dict[str, list[str]] = {}  # the chunks of a session mostly share one list of columns: parsed once
@@ -135,6 +136,9 @@ def _envelopes_from_samples(db: Session, chunk_ids: list[int], low: float,
         query = select(TelemetryChunk.id, TelemetryChunk.data, TelemetryChunk.columns, TelemetryChunk.n_samples)
         for chunk in db.execute(query.where(TelemetryChunk.id.in_(chunk_ids[i:i + 500]))):
             t, block = decode_block(chunk.data, len(chunk.columns), chunk.n_samples)
+            if t[0] >= low and t[-1] <= high:  # a chunk recorded without an envelope, whole in the window
+                out[chunk.id] = envelope_of(t, block)
+                continue
             inside = (t >= low) & (t <= high)
             out[chunk.id] = envelope_of(t[inside], block[:, inside]) if inside.any() else None
     return out
