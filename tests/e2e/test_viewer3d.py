@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from playwright.sync_api import Page
 
 from benchmarks.stack import Stack, start_stack
 from devices.sim.cable_arm import kinematics as cable_kinematics
@@ -96,7 +97,7 @@ def viewer_of(page):
 
 def current(where):
     """A page's viser frame as it is now (the page may have put a new iframe in since), or a frame as given."""
-    if hasattr(where, "get_by_test_id"):
+    if isinstance(where, Page):
         return where.get_by_test_id("viewer-frame").element_handle(timeout=10_000).content_frame()
     return where
 
