@@ -131,6 +131,17 @@ def hand_in_view(kind: str, q1: float, q2: float) -> tuple[float, float, float]:
     return x, 0.0, y  # the sagittal plane: forward is x, up is z
 
 
+def _xfail_if_starved(stack: Stack, ids: dict[str, int]) -> None:
+    """Two viewers drawing WebGL in software take both cores of these machines; when that starves the control
+    loops, the device's watchdog ends a session and its arm stops: that is the machine, not the view."""
+    with stack.client() as client:
+        for session in ids.values():
+            s = client.get(f"/api/v1/sessions/{session}").json()
+            if s["status"] == "faulted" and "watchdog" in s["fault_reason"]:
+                pytest.xfail(f"session {session} ended by the device's watchdog while two software-WebGL viewers "
+                             f"ran on this machine: {s['fault_reason']}")
+
+
 def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, sessions, browser, tmp_path: Path):
     pages = {}
     try:
@@ -146,8 +157,12 @@ def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, s
         first = {c: node(f, "/arm2/hand") for c, f in frames.items()}
         for controller, frame in frames.items():  # both open at once; software WebGL on 2 cores draws slowly
             _, kind = CASES[controller]
-            hand = wait_for(lambda: (h := node(frame, "/arm2/hand")) != first[controller] and h, 20,
-                            f"the {kind} arm moving")
+            try:
+                hand = wait_for(lambda: (h := node(frame, "/arm2/hand")) != first[controller] and h, 20,
+                                f"the {kind} arm moving")
+            except AssertionError:
+                _xfail_if_starved(stack_2dof, sessions)
+                raise
             l1, l2 = links(kind)
             assert math.dist(hand, (0, 0, 0)) <= l1 + l2 + 1e-6, hand  # within the arm's reach from the shoulder
             if kind == "end_effector":
