@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 from benchmarks.stack import DEMO_PASSWORD, Stack
 
 
@@ -15,3 +17,14 @@ def sign_in(stack: Stack, page, username: str = "therapist", without_3d_view: bo
     page.get_by_test_id("login-password").fill(DEMO_PASSWORD)
     page.get_by_test_id("login-submit").click()
     page.wait_for_url("**/patients", timeout=10_000)
+
+
+def wait_for(predicate, timeout: float, what: str):
+    """The first true value of ``predicate()``, polled every 0.1 s; AssertionError naming ``what`` after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")

@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import json
 import re
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from benchmarks.stack import Stack, start_stack
-from tests.e2e.helpers import sign_in
+from tests.e2e.helpers import sign_in, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -49,14 +48,6 @@ def stack_2dof(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
         assert running.stop() == 0, running.log()
 
 
-def _wait_for(predicate, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-
 
 @pytest.mark.parametrize("controller", list(CASES))
 def test_a_2dof_session_shows_its_controllers_charts(stack_2dof: Stack, page, controller: str):
@@ -73,9 +64,9 @@ def test_a_2dof_session_shows_its_controllers_charts(stack_2dof: Stack, page, co
         page.locator(f'.session-charts[data-layout="{controller}"]').wait_for(timeout=10_000)
         for chart in charts:
             page.get_by_test_id(chart).locator("canvas").first.wait_for(timeout=10_000)
-        _wait_for(lambda: page.evaluate("window.__rehab.samplesReceived") > 100, 15, "live samples")
+        wait_for(lambda: page.evaluate("window.__rehab.samplesReceived") > 100, 15, "live samples")
         first = readouts[0]
-        _wait_for(lambda: page.get_by_test_id(first).inner_text().strip() != "—", 10, f"a value in {first}")
+        wait_for(lambda: page.get_by_test_id(first).inner_text().strip() != "—", 10, f"a value in {first}")
         texts = {r: page.get_by_test_id(r).inner_text().strip() for r in readouts}
         assert not any("NaN" in t or "undefined" in t for t in texts.values()), texts
         assert re.fullmatch(first_format, texts[first]), texts
@@ -87,7 +78,7 @@ def test_a_2dof_session_shows_its_controllers_charts(stack_2dof: Stack, page, co
 
     # the recording reviewed with the same charts
     page.goto(f"{stack_2dof.url}/sessions/{session}")
-    _wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() == "stopped", 10,
+    wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() == "stopped", 10,
               "the stopped status")
     page.locator(f'.session-charts[data-layout="{controller}"]').wait_for(timeout=10_000)
     for chart in charts:
@@ -105,7 +96,7 @@ def test_the_new_session_form_sets_a_per_axis_pair(stack_2dof: Stack, page, tmp_
     page.goto(f"{stack_2dof.url}/sessions/new")
     page.get_by_test_id("new-session-patient").select_option(index=1)
     device = page.get_by_test_id("new-session-device")
-    _wait_for(lambda: "cable-arm-1" in device.inner_text(), 10, "the cable arm in the device list")
+    wait_for(lambda: "cable-arm-1" in device.inner_text(), 10, "the cable arm in the device list")
     device.select_option("cable-arm-1")
 
     controller = page.get_by_test_id("new-session-controller")
@@ -151,7 +142,7 @@ def test_the_new_session_form_sets_a_per_axis_pair(stack_2dof: Stack, page, tmp_
     page.route("**/api/v1/sessions", tamper)
     y.fill("12")
     page.get_by_test_id("start-session").click()
-    _wait_for(lambda: "is above its maximum" in error.inner_text(), 10, "the server's refusal next to K_d")
+    wait_for(lambda: "is above its maximum" in error.inner_text(), 10, "the server's refusal next to K_d")
     assert error.inner_text() == "K_d[y] = 2000 is above its maximum 1000 (N·m)", error.inner_text()
     assert y.get_attribute("aria-invalid") == "true" and x.get_attribute("aria-invalid") is None
     assert "/sessions/new" in page.url
@@ -161,7 +152,7 @@ def test_the_new_session_form_sets_a_per_axis_pair(stack_2dof: Stack, page, tmp_
     posted.clear()
     x.fill("40")
     y.fill("12.5")
-    _wait_for(lambda: error.is_hidden(), 5, "the message to clear once the values are valid")
+    wait_for(lambda: error.is_hidden(), 5, "the message to clear once the values are valid")
     assert "changed" in (k_d.get_attribute("class") or "")
     page.get_by_test_id("params-form").screenshot(path=str(tmp_path / "pair-form.png"))
     # the picture of a form taller than the window leaves Chromium's scroll position to be restored at the next

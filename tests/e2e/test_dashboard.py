@@ -9,7 +9,7 @@ import time
 import pytest
 
 from benchmarks.stack import Stack
-from tests.e2e.helpers import sign_in
+from tests.e2e.helpers import sign_in, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -17,14 +17,6 @@ pytestmark = pytest.mark.e2e
 def _samples(page) -> int:
     return page.evaluate("window.__rehab ? window.__rehab.samplesReceived : 0")
 
-
-def _wait_for(predicate, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 def test_a_wrong_password_is_refused_with_a_message(stack: Stack, page):
@@ -43,7 +35,7 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     page.goto(f"{stack.url}/sessions/new")
     page.get_by_test_id("new-session-patient").select_option(index=1)
     device = page.get_by_test_id("new-session-device")
-    _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
+    wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
     assert page.get_by_test_id("supervision-remote").is_checked()  # the safe default
     page.get_by_test_id("supervision-local").check()
     page.get_by_test_id("start-session").click()
@@ -53,7 +45,7 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
 
     # the plots change: live samples keep arriving and the charts are drawn
     page.get_by_test_id("chart-angles").locator("canvas").first.wait_for(timeout=10_000)
-    _wait_for(lambda: _samples(page) > 200, 10, "live samples")
+    wait_for(lambda: _samples(page) > 200, 10, "live samples")
     first = _samples(page)
     time.sleep(1.0)
     assert _samples(page) > first + 200, "live stream stalled"
@@ -77,7 +69,7 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     assert page.locator('.session-charts[data-layout="tpi"]').count() == 1
     for chart in ("chart-angles", "chart-stiffness", "chart-tpi", "chart-emg"):
         page.get_by_test_id(chart).locator("canvas").first.wait_for(timeout=15_000)
-    _wait_for(lambda: re.fullmatch(r"-?\d+\.\d°", page.get_by_test_id("readout-q_0").inner_text().strip()), 15,
+    wait_for(lambda: re.fullmatch(r"-?\d+\.\d°", page.get_by_test_id("readout-q_0").inner_text().strip()), 15,
               "the elbow angle readout in degrees")
     texts = {r: page.get_by_test_id(r).inner_text().strip() for r in
              ("readout-q_ref_0", "readout-q_0", "readout-stiffness_measured_0", "readout-tpi", "readout-tau_h_0")}
@@ -90,7 +82,7 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     page.screenshot(path=str(tmp_path / "live-session.png"), full_page=True)
 
     page.get_by_test_id("stop-session").click()
-    _wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() == "stopped", 10,
+    wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() == "stopped", 10,
               "the stopped status")
     # the review shows the recording with the same charts
     page.locator('.session-charts[data-layout="tpi"]').get_by_test_id("chart-tpi").locator("canvas").wait_for(
@@ -108,14 +100,14 @@ def test_sign_in_start_watch_stop_and_find_the_session(stack: Stack, page, tmp_p
     viewer_frame = page.get_by_test_id("viewer-frame").element_handle(timeout=20_000).content_frame()
     forearm = """() => { const r = window.__viserMutable && window.__viserMutable.nodeRefFromName["/arm/affected_forearm"];
                         return r ? [r.quaternion.w, r.quaternion.x, r.quaternion.y, r.quaternion.z] : null; }"""
-    _wait_for(lambda: replay.get_attribute("data-ready") == "true" and viewer_frame.evaluate(forearm), 40,
+    wait_for(lambda: replay.get_attribute("data-ready") == "true" and viewer_frame.evaluate(forearm), 40,
               "the replay's first frame")
     at_start = viewer_frame.evaluate(forearm)
     slider = page.get_by_test_id("replay-slider")
     slider.focus()
     page.keyboard.press("End")
-    _wait_for(lambda: replay.get_attribute("data-shown-t") == slider.get_attribute("max"), 10, "the end of the replay")
-    _wait_for(lambda: viewer_frame.evaluate(forearm) != at_start, 5, "the forearm at the end of the recording")
+    wait_for(lambda: replay.get_attribute("data-shown-t") == slider.get_attribute("max"), 10, "the end of the replay")
+    wait_for(lambda: viewer_frame.evaluate(forearm) != at_start, 5, "the forearm at the end of the recording")
     theta = math.radians(float(page.get_by_test_id("replay-q_0").inner_text().rstrip("°")))
     w, _, y, _ = viewer_frame.evaluate(forearm)  # about +y by π − θ (backend.viewer.scene.forearm_pose)
     assert math.pi - 2 * math.atan2(y, w) == pytest.approx(theta, abs=2e-3)
@@ -142,18 +134,18 @@ def test_a_therapist_runs_an_mvc_trial_from_the_patient_page(stack: Stack, page,
     section = page.get_by_test_id("calibration")
     section.wait_for(timeout=10_000)
     device = page.get_by_test_id("calibration-device")
-    _wait_for(lambda: "pvsed-1 (biceps, triceps)" in device.inner_text(), 10, "the device with its sEMG channels")
+    wait_for(lambda: "pvsed-1 (biceps, triceps)" in device.inner_text(), 10, "the device with its sEMG channels")
     page.get_by_test_id("calibration-duration").fill("2")
     page.get_by_test_id("calibration-run").click()
     # the effort, live: one meter per channel moves with its envelope while the patient contracts
     biceps = page.get_by_test_id("effort-biceps")
-    _wait_for(lambda: biceps.count() and float(biceps.evaluate("m => m.value")) > 0, 5, "the live biceps envelope")
+    wait_for(lambda: biceps.count() and float(biceps.evaluate("m => m.value")) > 0, 5, "the live biceps envelope")
     assert "mV" in page.get_by_test_id("calibration-live").inner_text()
     status = page.get_by_test_id("calibration-status")
-    _wait_for(lambda: status.inner_text().startswith("Calibrated: biceps"), 15, "the trial's result")
+    wait_for(lambda: status.inner_text().startswith("Calibrated: biceps"), 15, "the trial's result")
     assert "The next session on pvsed-1 uses it." in status.inner_text()
     rows = page.get_by_test_id("calibrations-table").locator("tbody tr")
-    _wait_for(lambda: rows.count() >= 1 and "mV" in rows.first.inner_text(), 5, "the trial in the list")
+    wait_for(lambda: rows.count() >= 1 and "mV" in rows.first.inner_text(), 5, "the trial in the list")
     section.screenshot(path=str(tmp_path / "calibration.png"))
 
 
@@ -162,17 +154,17 @@ def test_a_clinician_saves_a_preset_and_starts_a_session_from_it(stack: Stack, p
     page.goto(f"{stack.url}/sessions/new")
     page.get_by_test_id("new-session-patient").select_option(label="P-0001 — Demo Patient Anna")
     device = page.get_by_test_id("new-session-device")
-    _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
+    wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
     device.select_option("pvsed-1")
     picker = page.get_by_test_id("new-session-preset")
-    _wait_for(lambda: "no preset" in picker.inner_text(), 5, "the empty preset picker")
+    wait_for(lambda: "no preset" in picker.inner_text(), 5, "the empty preset picker")
     page.get_by_test_id("param-R_a").fill("7")
     page.get_by_test_id("preset-save-box").locator("summary").click()
     name = f"Week {time.monotonic_ns() % 100000}"
     page.get_by_test_id("preset-save-name").fill(name)
     page.get_by_test_id("preset-save-note").fill("wider active region")
     page.get_by_test_id("preset-save").click()
-    _wait_for(lambda: picker.evaluate("s => s.selectedOptions[0]?.text") == f"{name} — v1", 5, "the new preset chosen")
+    wait_for(lambda: picker.evaluate("s => s.selectedOptions[0]?.text") == f"{name} — v1", 5, "the new preset chosen")
     assert "version 1" in page.get_by_test_id("new-session-preset-info").inner_text()
     # choosing no preset and then the preset again fills the form with its values
     page.get_by_test_id("param-R_a").fill("9")

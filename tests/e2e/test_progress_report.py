@@ -4,25 +4,16 @@ point on the patient page, open it from there and look at the review page as it 
 from __future__ import annotations
 
 import re
-import time
 
 import pytest
 
 from benchmarks.stack import Stack
-from tests.e2e.helpers import sign_in
+from tests.e2e.helpers import sign_in, wait_for
 
 pytestmark = pytest.mark.e2e
 
 A4_PX = {"width": 794, "height": 1123}  # A4 at 96 px per inch
 
-
-def _wait_for(predicate, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 def _chart_width(page) -> float:
@@ -37,15 +28,15 @@ def test_a_session_on_the_progress_charts_and_its_printed_report(stack: Stack, p
     # a short session, started and stopped from the dashboard
     page.goto(f"{stack.url}/sessions/new?patient_id={patient['id']}")
     device = page.get_by_test_id("new-session-device")
-    _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
+    wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
     device.select_option("pvsed-1")
     page.get_by_test_id("new-session-task").fill("elbow flexion-extension, 10 repetitions")
     page.get_by_test_id("start-session").click()
     page.wait_for_url(re.compile(r"/sessions/\d+$"), timeout=10_000)
     session_id = int(page.url.rstrip("/").rsplit("/", 1)[-1])
-    _wait_for(lambda: page.evaluate("window.__rehab.samplesReceived") > 1500, 15, "a few seconds of live samples")
+    wait_for(lambda: page.evaluate("window.__rehab.samplesReceived") > 1500, 15, "a few seconds of live samples")
     page.get_by_test_id("stop-session").click()
-    _wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() == "stopped", 10,
+    wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() == "stopped", 10,
               "the stopped status")
     page.get_by_test_id("session-summary-table").wait_for(timeout=15_000)
 
@@ -70,7 +61,7 @@ def test_a_session_on_the_progress_charts_and_its_printed_report(stack: Stack, p
     box = over.bounding_box()
     over.hover(position={"x": box["width"] - 3, "y": box["height"] / 2})
     legend = progress.get_by_test_id("progress-deviation-deg").locator(".u-legend")
-    _wait_for(lambda: f"#{session_id} ·" in legend.inner_text(), 5, "the session's label in the legend")
+    wait_for(lambda: f"#{session_id} ·" in legend.inner_text(), 5, "the session's label in the legend")
     over.click(position={"x": box["width"] - 3, "y": box["height"] / 2})
     page.wait_for_url(re.compile(rf"/sessions/{session_id}$"), timeout=10_000)
 
@@ -81,7 +72,7 @@ def test_a_session_on_the_progress_charts_and_its_printed_report(stack: Stack, p
     screen_width = _chart_width(page)
     page.set_viewport_size(A4_PX)
     page.emulate_media(media="print")
-    _wait_for(lambda: _chart_width(page) <= 700, 5, "the charts drawn at the paper's width")
+    wait_for(lambda: _chart_width(page) <= 700, 5, "the charts drawn at the paper's width")
     for hidden in (".app-header", '[data-testid="session-print"]', '[data-testid="session-export"]', ".crumbs"):
         assert page.locator(hidden).is_hidden(), hidden
     assert page.get_by_test_id("report-head").is_visible()
@@ -97,5 +88,5 @@ def test_a_session_on_the_progress_charts_and_its_printed_report(stack: Stack, p
     # and the screen comes back as it was
     page.emulate_media(media="screen")
     page.set_viewport_size({"width": 1200, "height": 850})
-    _wait_for(lambda: abs(_chart_width(page) - screen_width) < 2, 5, "the charts at the screen's width again")
+    wait_for(lambda: abs(_chart_width(page) - screen_width) < 2, 5, "the charts at the screen's width again")
     assert page.locator(".app-header").is_visible() and page.get_by_test_id("report-head").is_hidden()

@@ -10,20 +10,12 @@ import time
 import pytest
 
 from benchmarks.stack import DEMO_PASSWORD, Stack
-from tests.e2e.helpers import sign_in
+from tests.e2e.helpers import sign_in, wait_for
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(300)]  # two browser pages on a shared machine
 
 LABELS = {"patient_in_charge": "Patient in charge", "cooperation": "Cooperation", "robot_in_charge": "Robot in charge"}
 
-
-def _wait_for(predicate, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 def _context_page(browser, errors: list[str], name: str):
@@ -66,7 +58,7 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
         at_device.goto(f"{stack.url}/sessions/new")
         at_device.get_by_test_id("new-session-patient").select_option(index=1)
         device = at_device.get_by_test_id("new-session-device")
-        _wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
+        wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
         device.select_option("pvsed-1")
         at_device.get_by_test_id("start-session").click()
         at_device.wait_for_url(re.compile(r"/sessions/\d+$"), timeout=10_000)
@@ -78,19 +70,19 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
         remote.goto(session_url)
         for page in (at_device, remote):
             page.get_by_test_id("chart-angles").locator("canvas").first.wait_for(timeout=15_000)
-            _wait_for(lambda p=page: p.get_by_test_id("current-mode").get_attribute("data-mode") in LABELS, 15,
+            wait_for(lambda p=page: p.get_by_test_id("current-mode").get_attribute("data-mode") in LABELS, 15,
                       "the current mode")
             assert page.get_by_test_id("mode-select").input_value() == "auto"
         # each page draws its own stream: both show a latency next to the connection state
         for page in (at_device, remote):
-            _wait_for(lambda p=page: p.get_by_test_id("live-latency").is_visible(), 10, "the latency figure")
+            wait_for(lambda p=page: p.get_by_test_id("live-latency").is_visible(), 10, "the latency figure")
 
         # the remote therapist forces a mode the law is not in now
         now = remote.get_by_test_id("current-mode").get_attribute("data-mode")
         forced = "patient_in_charge" if now == "robot_in_charge" else "robot_in_charge"
         remote.get_by_test_id("mode-select").select_option(forced)
         for page in (remote, at_device):
-            _wait_for(lambda p=page: _shows_mode(p, forced), 20, f"{forced} on both pages")
+            wait_for(lambda p=page: _shows_mode(p, forced), 20, f"{forced} on both pages")
         at_device.screenshot(path=str(tmp_path / "therapist-mode-forced.png"), full_page=True)
         remote.screenshot(path=str(tmp_path / "remote-mode-forced.png"), full_page=True)
         event = remote.get_by_test_id("events-list").locator("li.event-forced_mode").first.inner_text()
@@ -103,7 +95,7 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
         # E-stop from the therapist's page: both pages end on the faulted session
         at_device.get_by_test_id("estop-session").click()
         for page in (at_device, remote):
-            _wait_for(lambda p=page: p.get_by_test_id("session-status").inner_text().strip().lower() == "faulted",
+            wait_for(lambda p=page: p.get_by_test_id("session-status").inner_text().strip().lower() == "faulted",
                       15, "the faulted status")
             banner = page.get_by_role("alert").filter(has_text="ended with a fault")
             banner.wait_for(timeout=10_000)

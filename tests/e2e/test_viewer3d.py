@@ -23,7 +23,7 @@ from benchmarks.stack import Stack, start_stack
 from devices.sim.cable_arm import kinematics as cable_kinematics
 from devices.sim.end_effector import kinematics as end_effector_kinematics
 from devices.sim.kinds import nominal_info
-from tests.e2e.helpers import sign_in
+from tests.e2e.helpers import sign_in, wait_for
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(300)]  # a stack of two robots and two browsers rendering 3D
 
@@ -75,15 +75,6 @@ def one_decimal(x: float) -> str:
     Python's format rounds half to even)."""
     return str(Decimal(x).quantize(Decimal("0.1"), rounding=ROUND_HALF_UP))
 
-
-def wait_for(predicate, timeout: float, what: str):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 def viewer_of(page):
