@@ -30,11 +30,11 @@ from devices.protocol.columns import mode_name
 
 RGB = tuple[int, int, int]
 
-MODE_COLOURS: dict[str, RGB] = {  # RGB 0–255, the dashboard's mode colours
-    "patient_in_charge": (46, 160, 67),
-    "cooperation": (230, 160, 20),
-    "robot_in_charge": (210, 50, 50),
-    "": (120, 120, 120),
+MODE_COLOURS: dict[str, RGB] = {  # RGB 0–255, the dashboard's mode colours (frontend/src/modes.ts)
+    "patient_in_charge": (35, 122, 53),
+    "cooperation": (240, 162, 2),
+    "robot_in_charge": (214, 59, 59),
+    "": (154, 165, 177),
 }
 PVSED_STIFFNESS_RANGE = (16.95, 119.49)  # N·m/rad, the PVSED's VSA range, for the joint's size and colour
 

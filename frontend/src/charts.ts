@@ -364,7 +364,7 @@ export class SessionCharts {
       }
       const cls = `mode-block mode-${b.mode.key}${b.transition ? " transition" : ""}`;
       if (el.className !== cls) el.className = cls;
-      const style = `left:${pct(b.left)};width:${pct(b.width)};background:${b.mode.color}`;
+      const style = `left:${pct(b.left)};width:${pct(b.width)};background:${b.mode.color};color:${b.mode.text}`;
       if (el.getAttribute("style") !== style) el.setAttribute("style", style);
       if (el.title !== b.title) el.title = b.title;
       if (el.dataset.mode !== b.mode.key) el.dataset.mode = b.mode.key;

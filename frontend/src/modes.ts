@@ -6,15 +6,17 @@ export interface ModeInfo {
   label: string;
   short: string;
   color: string;
+  /** Text drawn on `color`: a contrast of at least 4.5:1 (WCAG 2.1 AA, normal text). */
+  text: string;
 }
 
 export const MODES: readonly ModeInfo[] = [
-  { value: 0, key: "patient_in_charge", label: "Patient in charge", short: "Patient", color: "#2f9e44" },
-  { value: 1, key: "cooperation", label: "Cooperation", short: "Coop.", color: "#f0a202" },
-  { value: 2, key: "robot_in_charge", label: "Robot in charge", short: "Robot", color: "#d63b3b" },
+  { value: 0, key: "patient_in_charge", label: "Patient in charge", short: "Patient", color: "#237a35", text: "#ffffff" },
+  { value: 1, key: "cooperation", label: "Cooperation", short: "Coop.", color: "#f0a202", text: "#1f2933" },
+  { value: 2, key: "robot_in_charge", label: "Robot in charge", short: "Robot", color: "#d63b3b", text: "#ffffff" },
 ];
 
-export const UNKNOWN_MODE: ModeInfo = { value: -1, key: "unknown", label: "Unknown", short: "?", color: "#9aa5b1" };
+export const UNKNOWN_MODE: ModeInfo = { value: -1, key: "unknown", label: "Unknown", short: "?", color: "#9aa5b1", text: "#1f2933" };
 
 /** Mode for a telemetry value (0/1/2, rounded); Unknown for anything else. */
 export function modeInfo(value: number | null | undefined): ModeInfo {

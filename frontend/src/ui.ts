@@ -121,7 +121,8 @@ export function table(
     "table",
     { class: "table", testid },
     h("caption", { class: "sr-only" }, caption),
-    h("thead", null, h("tr", null, headers.map((x) => h("th", { scope: "col" }, x)))),
+    // a column of buttons has no visible heading, but a screen reader still announces one
+    h("thead", null, h("tr", null, headers.map((x) => h("th", { scope: "col" }, x || h("span", { class: "sr-only" }, "Actions"))))),
     h(
       "tbody",
       null,
@@ -131,6 +132,12 @@ export function table(
     ),
   );
   return h("div", { class: "table-wrap" }, t);
+}
+
+/** "Watch live" or "Review", named for a screen reader with the visible words first (WCAG 2.5.3). */
+function openLink(s: Session): HTMLElement {
+  const text = LIVE_STATUSES.includes(s.status) ? "Watch live" : "Review";
+  return h("a", { href: `/sessions/${s.id}`, "aria-label": `${text} session ${s.id}` }, text);
 }
 
 /** "Showing 1–50 of 120" with Previous / Next buttons. */
@@ -164,7 +171,7 @@ export function sessionRows(items: Session[], showPatient = true): Array<Array<N
       formatDateTime(s.started_at ?? s.created_at),
       formatDuration(sessionDurationSeconds(s.started_at ?? s.created_at, s.stopped_at)),
       statusBadge(s.status),
-      h("a", { href: `/sessions/${s.id}`, "aria-label": `Open session ${s.id}` }, LIVE_STATUSES.includes(s.status) ? "Watch live" : "Review"),
+      openLink(s),
     );
     return row;
   });

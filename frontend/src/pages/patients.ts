@@ -74,7 +74,7 @@ export async function patientsPage(root: HTMLElement, ctx: PageContext): Promise
             p.birth_year ? String(p.birth_year) : "—",
             p.affected_side,
             formatDateTime(p.created_at),
-            h("a", { href: `/sessions/new?patient_id=${p.id}`, "aria-label": `Start a session for ${p.code}` }, "Start session"),
+            h("a", { href: `/sessions/new?patient_id=${p.id}`, "aria-label": `Start session for ${p.code}` }, "Start session"),
           ]),
           q ? `No patient matches “${q}”. Try another search or create the patient.` : "No patients yet. Create the first one with “New patient”.",
         ),

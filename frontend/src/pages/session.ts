@@ -208,6 +208,7 @@ function setModeDisplay(el: HTMLElement, m: ModeInfo): void {
   if (el.dataset.mode === m.key) return;
   el.dataset.mode = m.key;
   el.style.setProperty("--mode-color", m.color);
+  el.style.setProperty("--mode-text", m.text);
   el.textContent = m.label;
 }
 

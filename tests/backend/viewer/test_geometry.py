@@ -149,7 +149,17 @@ def test_a_sample_without_angles_leaves_the_arm_as_drawn():
     assert pose.hand is None and pose.ghost_hand is None and pose.target is None and pose.bound is None
     assert math.isnan(pose.stiffness_share) and pose.mode == "" and pose.info == ""
     assert stiffness_colour(pose.stiffness_share) == stiffness_colour(0.0) and stiffness_size(math.nan) == 0.7
-    assert MODE_COLOURS["robot_in_charge"] == (210, 50, 50)
+
+
+def test_the_3d_views_mode_colours_are_the_dashboards():
+    import re
+    from pathlib import Path
+
+    modes_ts = (Path(__file__).resolve().parents[3] / "frontend" / "src" / "modes.ts").read_text()
+    dashboard = {key: tuple(int(hex_[i:i + 2], 16) for i in (0, 2, 4))
+                 for key, hex_ in re.findall(r'key: "(\w+)".*?color: "#([0-9a-f]{6})"', modes_ts)}
+    dashboard[""] = dashboard.pop("unknown")
+    assert dashboard == MODE_COLOURS
 
 
 @pytest.mark.parametrize("b", [(0.3, 0.1, 0.0), (0.0, 0.0, 0.5), (0.0, 0.0, -0.5), (-0.2, 0.3, -0.1), (0, 1e-9, -1)])
