@@ -13,6 +13,7 @@ from pathlib import Path
 from benchmarks import (
     closed_loop,
     controller_ticks,
+    first_paint,
     live_dashboard,
     recorder_load,
     recording,
@@ -106,10 +107,17 @@ def _live_dashboard(quick: bool) -> dict:
     return live_dashboard.run(seconds=seconds)
 
 
+def _first_paint(quick: bool) -> dict:
+    repeats = 2 if quick else 5
+    print(f"first paint of the dashboard's pages in headless Chromium ({repeats} cold and {repeats} warm loads each)…",
+          flush=True)
+    return first_paint.run(repeats=repeats)
+
+
 SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _simulators_paced,
             "closed_loop": _closed_loop, "controller_ticks": _controller_ticks, "recording": _recording,
             "runtime_timing": _runtime_timing, "recorder_load": _recorder_load, "review": _review,
-            "session_list": _session_list, "live_dashboard": _live_dashboard}
+            "session_list": _session_list, "live_dashboard": _live_dashboard, "first_paint": _first_paint}
 
 
 def main() -> int:

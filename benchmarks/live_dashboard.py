@@ -43,14 +43,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from benchmarks.browser import CHROMIUM, VIEWPORT, launch
 from benchmarks.stack import DEMO_PASSWORD, ROOT, Stack, start_stack
 from devices.node import realtime
 
 FAST_DEVICE = "pvsed-1khz"
 FAST_RATE_HZ = 1000.0
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 WATCHDOG_S = 0.5  # the simulator's watchdog, widened from 20 periods (20 ms at 1 kHz): see above
 GOALS = {"latency_p95_ms": 100.0, "charts_fps": 30.0}  # the dashboard issue's goals, on localhost
 
@@ -231,7 +229,7 @@ def sign_in(page, base_url: str, username: str = "therapist", with_3d_view: bool
 
 def _with_3d_view(browser, base_url: str, session_id: int, seconds: float) -> dict:
     """The same page with its 3D view (viser, software WebGL in headless Chromium), in the same renderer."""
-    context = browser.new_context(viewport={"width": 1200, "height": 850})
+    context = browser.new_context(viewport=VIEWPORT)
     try:
         page = context.new_page()
         sign_in(page, base_url, with_3d_view=True)
@@ -257,9 +255,9 @@ def run(seconds: float = 10.0) -> dict:
             with fast_device(stack.zenoh_endpoint, Path(tmp) / "fast") as procs:
                 wait_online(stack, FAST_DEVICE, procs)
                 with sync_playwright() as playwright:
-                    browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+                    browser = launch(playwright)
                     try:
-                        context = browser.new_context(viewport={"width": 1200, "height": 850})
+                        context = browser.new_context(viewport=VIEWPORT)
                         page = context.new_page()
                         sign_in(page, stack.url)
                         session_id = start_session(stack, FAST_DEVICE)
