@@ -1,40 +1,11 @@
 import type { PageContext } from "../app";
-import { ApiError, describeError, type FieldError } from "../api";
+import { ApiError, describeError } from "../api";
 import { h, messageBox, setChildren } from "../dom";
-import {
-  axisLabel,
-  axisNamed,
-  checkParam,
-  defaultText,
-  describeBounds,
-  describeDefault,
-  fieldsFromSchema,
-  GROUP_HINTS,
-  GROUP_TITLES,
-  groupFields,
-  groupOpenByDefault,
-  humanize,
-  isDefaultInput,
-  type FieldSpec,
-  type ParamCheck,
-  type ParamRaw,
-} from "../params";
+import { errorItems, errorMessages, paramForm, problemList } from "../paramForm";
 import { MAY_EDIT_PRESETS, presetInputs, presetLabel, sendsParam, versionLine } from "../presets";
 import type { ControllerInfo, Device, Patient, Preset } from "../types";
-import { debounce, field, pairField } from "../ui";
+import { debounce, field } from "../ui";
 import { formatDateTime } from "../units";
-
-type ParamInput = HTMLInputElement | HTMLSelectElement;
-
-/** The inputs of one parameter: a single control, or one number input per axis of a pair. */
-interface ParamWidget {
-  wrap: HTMLElement;
-  inputs: ParamInput[];
-  read(): ParamRaw;
-  write(v: ParamRaw): void;
-  /** `axis` marks one input of a pair; otherwise every input is marked. */
-  setError(text: string | null, axis?: number): void;
-}
 
 /** Device statuses that latch until reset. */
 const STOPPED_STATUSES = ["protective_stop", "estop"];
@@ -156,8 +127,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   let patients: Patient[] = [];
   let devices: Device[] = [];
   let controllers: ControllerInfo[] = [];
-  let specs: FieldSpec[] = [];
-  let paramFields: Array<{ spec: FieldSpec; f: ParamWidget }> = [];
+  const paramsForm = paramForm(ctx.onCleanup);
   let presets: Preset[] = [];
   let preset: Preset | null = null; // the one chosen: its newest version fills the form and is sent
 
@@ -297,45 +267,16 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
         : ""
       : "";
     // keep values the user typed when switching back and forth between controllers (same name and kind)
-    const typed = new Map(paramFields.map(({ spec, f }) => [spec.name, { kind: spec.kind, raw: f.read() }]));
-    specs = fieldsFromSchema(c?.params_schema);
-    pendingChecks.length = 0; // the old form's fields are gone
-    paramFields = specs.map((spec) => {
-      const f = paramField(spec);
-      const prev = typed.get(spec.name);
-      if (prev !== undefined && prev.kind === spec.kind) {
-        f.write(prev.raw);
-        f.wrap.classList.toggle("changed", !isDefaultInput(spec, prev.raw));
-      }
-      return { spec, f };
-    });
-    const byName = new Map(paramFields.map((p) => [p.spec.name, p.f]));
-    const groups = groupFields(specs);
+    const groups = paramsForm.build(c?.params_schema, { keepTyped: true });
     setChildren(
       paramsBox,
       h("legend", null, "Parameters"),
-      paramFields.length
-        ? groups.map(({ group, fields }) => {
-            const grid = h("div", { class: "grid-2" }, fields.map((s) => byName.get(s.name)!.wrap));
-            const title = GROUP_TITLES[group] ?? humanize(group);
-            const hint = GROUP_HINTS[group] ? h("p", { class: "hint" }, GROUP_HINTS[group]) : null;
-            if (groups.length === 1 && group === "") return grid;
-            const d = h(
-              "details",
-              { class: "param-group", testid: `param-group-${group || "main"}` },
-              h("summary", null, `${title} `, h("span", { class: "muted" }, `(${fields.length})`)),
-              hint,
-              grid,
-            );
-            d.open = groupOpenByDefault(group, groups.length);
-            return d;
-          })
-        : h("p", { class: "muted" }, c ? "This controller has no parameters." : "Choose a controller to see its parameters."),
-      paramFields.length
+      groups ?? h("p", { class: "muted" }, c ? "This controller has no parameters." : "Choose a controller to see its parameters."),
+      groups
         ? h(
             "div",
             { class: "actions" },
-            h("button", { type: "button", class: "btn btn-small", onclick: resetDefaults }, "Reset to defaults"),
+            h("button", { type: "button", class: "btn btn-small", onclick: () => paramsForm.resetDefaults() }, "Reset to defaults"),
             h("span", { class: "hint" }, "Only values you change are sent; the others keep their defaults."),
           )
         : null,
@@ -344,14 +285,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
 
   // ---- presets ----
   /** Fill the parameter form with the preset's version: its values, the defaults for the others. */
-  const applyPreset = (p: Preset) => {
-    const inputs = presetInputs(specs, p.latest.params);
-    for (const { spec, f } of paramFields) {
-      f.write(inputs[spec.name]);
-      f.setError(null);
-      f.wrap.classList.toggle("changed", !isDefaultInput(spec, inputs[spec.name]));
-    }
-  };
+  const applyPreset = (p: Preset) => paramsForm.fill(presetInputs(paramsForm.specs, p.latest.params));
   const choosePreset = (p: Preset | null) => {
     const changed = (p?.id ?? null) !== (preset?.id ?? null);
     preset = p;
@@ -392,132 +326,6 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   };
   presetSel.addEventListener("change", () => choosePreset(presets.find((p) => String(p.id) === presetSel.value) ?? null));
 
-  const resetDefaults = () => {
-    for (const { spec, f } of paramFields) {
-      f.write(defaultText(spec));
-      f.setError(null);
-      f.wrap.classList.remove("changed");
-    }
-  };
-
-  /** Show a field even when its group is collapsed. */
-  const reveal = (el: Element) => {
-    const d = el.closest("details");
-    if (d) d.open = true;
-  };
-
-  const validateOne = (spec: FieldSpec, f: ParamWidget): ParamCheck => {
-    // text a number input cannot hold ("1e", "--2") reads as "": say so instead of taking it for empty
-    const bad = f.inputs.findIndex((input) => input instanceof HTMLInputElement && input.type === "number" && input.validity.badInput);
-    if (bad >= 0) {
-      const pair = spec.kind === "pair";
-      const msg = `${pair ? axisLabel(spec, bad) : spec.label} must be a number.`;
-      f.setError(msg, pair ? bad : undefined);
-      return { ok: false, error: msg, axis: pair ? bad : undefined };
-    }
-    const r = checkParam(spec, f.read());
-    if (r.ok) f.setError(null);
-    else f.setError(r.error, r.axis);
-    return r;
-  };
-
-  /** The input to focus for a refusal: the pair's axis at fault, else the first. */
-  const inputFor = (f: ParamWidget, r: ParamCheck): ParamInput => (!r.ok && r.axis !== undefined && f.inputs[r.axis]) || f.inputs[0];
-
-  /** Hint under a field: description, allowed range, default, what an empty input means. */
-  const hintOf = (spec: FieldSpec): string => {
-    const bounds = describeBounds(spec);
-    const def = spec.kind === "boolean" ? "" : describeDefault(spec);
-    return [
-      spec.description,
-      bounds ? `Allowed: ${bounds}.` : "",
-      def ? `Default: ${def}.` : "",
-      spec.nullable && spec.kind !== "enum" ? "Leave empty for none (null)." : "",
-    ]
-      .filter(Boolean)
-      .join(" ");
-  };
-
-  function numberInput(spec: FieldSpec, attrs: { name: string; testid: string; value: string }): HTMLInputElement {
-    return h("input", {
-      type: "number",
-      ...attrs,
-      step: spec.kind === "integer" ? "1" : "any",
-      min: spec.minimum ?? spec.exclusiveMinimum,
-      max: spec.maximum ?? spec.exclusiveMaximum,
-      inputmode: spec.kind === "integer" ? "numeric" : "decimal",
-      placeholder: spec.nullable ? "none" : null,
-      required: spec.required,
-    });
-  }
-
-  // Submitting checks every field at once: a check still pending from typing must not run after it and wipe
-  // the server's refusal of the value that was sent.
-  const pendingChecks: Array<{ cancel(): void }> = [];
-
-  /** Check while typing (debounced), not on blur: a message appearing on blur
-   * shifts the layout under the pointer and makes a click on Start miss. */
-  function wire(spec: FieldSpec, f: ParamWidget): ParamWidget {
-    const later = debounce(() => validateOne(spec, f), 300);
-    pendingChecks.push(later);
-    const markChanged = () => f.wrap.classList.toggle("changed", !isDefaultInput(spec, f.read()));
-    for (const input of f.inputs) {
-      input.addEventListener("input", later);
-      input.addEventListener("input", markChanged);
-      input.addEventListener("change", markChanged);
-      if (spec.kind === "boolean" || spec.kind === "enum") input.addEventListener("change", () => validateOne(spec, f));
-    }
-    ctx.onCleanup(later.cancel);
-    return f;
-  }
-
-  function paramField(spec: FieldSpec): ParamWidget {
-    const testid = `param-${spec.name}`;
-    const label = h("span", null, spec.label, h("span", { class: "param-name" }, ` ${spec.name}`));
-    if (spec.kind === "pair") {
-      const defaults = defaultText(spec) as readonly string[];
-      const p = pairField(
-        label,
-        spec.axes,
-        (axis, i) => numberInput(spec, { name: `${spec.name}[${axis}]`, testid: `${testid}-${axis}`, value: defaults[i] ?? "" }),
-        { unit: spec.unit || undefined, hint: hintOf(spec) || undefined, testid, accessibleName: spec.label },
-      );
-      return wire(spec, {
-        wrap: p.wrap,
-        inputs: p.inputs,
-        read: () => p.inputs.map((i) => i.value),
-        write: (v) => p.inputs.forEach((input, i) => (input.value = Array.isArray(v) ? String(v[i] ?? "") : String(v))),
-        setError: p.setError,
-      });
-    }
-    let input: ParamInput;
-    if (spec.kind === "boolean") {
-      input = h("input", { type: "checkbox", name: spec.name, testid });
-      input.checked = Boolean(spec.default);
-    } else if (spec.kind === "enum") {
-      input = h(
-        "select",
-        { name: spec.name, testid },
-        spec.options.map((o) =>
-          o === null ? h("option", { value: "" }, "— none —") : h("option", { value: String(o) }, String(o).replace(/_/g, " ")),
-        ),
-      );
-      input.value = spec.default === null ? "" : String(spec.default);
-    } else if (spec.kind === "string") {
-      input = h("input", { type: "text", name: spec.name, testid, value: spec.default === null ? "" : String(spec.default) });
-    } else {
-      input = numberInput(spec, { name: spec.name, testid, value: spec.default === null ? "" : String(spec.default) });
-    }
-    const f = field(label, input, { unit: spec.unit || undefined, hint: hintOf(spec) || undefined });
-    if (spec.kind === "boolean") f.wrap.classList.add("field-check");
-    return wire(spec, {
-      wrap: f.wrap,
-      inputs: [input],
-      read: () => readRaw(input),
-      write: (v) => writeRaw(input, Array.isArray(v) ? v.join(", ") : (v as string | boolean)),
-      setError: (text) => f.setError(text),
-    });
-  }
 
   deviceSel.addEventListener("change", () => {
     showDeviceInfo();
@@ -549,21 +357,12 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
    * the preset's version when one is given, else from the defaults (the server applies those; model values
    * come from the patient and the device). A pair changed on any axis is sent whole, as a list.
    */
-  const readParams = (presetParams: Record<string, unknown> | null, bad: (el: HTMLElement, text: string) => void) => {
-    const params: Record<string, unknown> = {};
-    for (const { spec, f } of paramFields) {
-      const r = validateOne(spec, f);
-      if (!r.ok) {
-        reveal(f.wrap);
-        bad(inputFor(f, r), r.error);
-      } else if (!r.omit && sendsParam(spec, f.read(), presetParams)) params[spec.name] = r.value;
-    }
-    return params;
-  };
+  const readParams = (presetParams: Record<string, unknown> | null, bad: (el: HTMLElement, text: string) => void) =>
+    paramsForm.read((spec, raw) => sendsParam(spec, raw, presetParams), bad);
 
   // ---- save as preset ----
   saveBtn.addEventListener("click", async () => {
-    for (const check of pendingChecks) check.cancel();
+    paramsForm.cancelPending();
     saveMsg.clear();
     saveNameField.setError(null);
     const pid = Number(patientSel.value);
@@ -578,15 +377,11 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       saveName.focus();
       return;
     }
-    const problems: string[] = [];
-    let firstBad: HTMLElement | null = null;
-    const params = readParams(null, (el, text) => {
-      problems.push(text.replace(/[.\s]+$/, ""));
-      firstBad = firstBad ?? el;
-    });
-    if (problems.length) {
-      saveMsg.error(`Not saved: ${problems.join("; ")}. Correct the highlighted fields, then save again.`);
-      (firstBad as HTMLElement | null)?.focus();
+    const problems = problemList();
+    const params = readParams(null, problems.bad);
+    if (problems.texts.length) {
+      saveMsg.error(`Not saved: ${problems.texts.join("; ")}. Correct the highlighted fields, then save again.`);
+      problems.focusFirst();
       return;
     }
     saveBtn.disabled = true;
@@ -602,7 +397,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
         saveNameField.setError(e.message);
         saveName.focus();
       } else if (e instanceof ApiError && e.status === 422 && placeFieldErrors(e).placed) {
-        saveMsg.error(`Not saved: the server refused a value (${messagesOf(e)}). Correct the highlighted field and save again.`);
+        saveMsg.error(`Not saved: the server refused a value (${errorMessages(e)}). Correct the highlighted field and save again.`);
         (form.querySelector("[aria-invalid=true]") as HTMLElement | null)?.focus();
       } else saveMsg.error(describeError(e));
     } finally {
@@ -613,14 +408,10 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   // ---- start ----
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
-    for (const check of pendingChecks) check.cancel();
+    paramsForm.cancelPending();
     startMsg.clear();
-    const problems: string[] = [];
-    let firstBad: HTMLElement | null = null;
-    const bad = (el: HTMLElement, text: string) => {
-      problems.push(text.replace(/[.\s]+$/, ""));
-      firstBad = firstBad ?? el;
-    };
+    const problems = problemList();
+    const bad = problems.bad;
     const pid = Number(patientSel.value);
     if (!pid) {
       patientField.setError("Choose the patient.");
@@ -641,9 +432,9 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     }
     const chosen = preset;
     const params = readParams(chosen ? chosen.latest.params : null, bad);
-    if (problems.length) {
-      startMsg.error(`Not started: ${problems.join("; ")}. Correct the highlighted fields, then press Start again.`);
-      (firstBad as HTMLElement | null)?.focus();
+    if (problems.texts.length) {
+      startMsg.error(`Not started: ${problems.texts.join("; ")}. Correct the highlighted fields, then press Start again.`);
+      problems.focusFirst();
       return;
     }
 
@@ -668,44 +459,19 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
     }
   });
 
-  /** A 422's field errors, or its message as one. */
-  const itemsOf = (e: ApiError): FieldError[] =>
-    e.fieldErrors.length ? e.fieldErrors : [{ path: [] as Array<string | number>, field: null, message: e.message }];
-  const messagesOf = (e: ApiError) => itemsOf(e).map((fe) => fe.message.replace(/[.\s]+$/, "")).join("; ");
-
   /** Put each of a 422's messages next to its field (a parameter, the patient, device, controller or preset). */
   function placeFieldErrors(e: ApiError): { placed: number } {
-    const names = new Set(paramFields.map((p) => p.spec.name));
-    const mentions = (text: string) =>
-      paramFields.filter((p) => new RegExp(`(^|[^A-Za-z0-9_])${p.spec.name}([^A-Za-z0-9_]|$)`).test(text));
+    const pageFields: Record<string, { setError(text: string | null): void }> = {
+      patient_id: patientField, device_id: deviceField, controller: controllerField,
+      preset_id: presetField, preset_version_id: presetField,
+    };
     let placed = 0;
-    for (const fe of itemsOf(e)) {
-      const name = fe.path.find((p) => typeof p === "string" && names.has(p)) as string | undefined;
-      const pf = name ? paramFields.find((p) => p.spec.name === name) : undefined;
-      if (pf) {
-        pf.f.setError(fe.message, axisNamed(pf.spec, fe.message));
-        reveal(pf.f.wrap);
+    for (const fe of errorItems(e)) {
+      const pageField = fe.field !== null && Object.hasOwn(pageFields, fe.field) ? pageFields[fe.field] : null;
+      if (pageField) {
+        pageField.setError(fe.message);
         placed++;
-      } else if (fe.field === "patient_id") {
-        patientField.setError(fe.message);
-        placed++;
-      } else if (fe.field === "device_id") {
-        deviceField.setError(fe.message);
-        placed++;
-      } else if (fe.field === "controller") {
-        controllerField.setError(fe.message);
-        placed++;
-      } else if (fe.field === "preset_id" || fe.field === "preset_version_id") {
-        presetField.setError(fe.message);
-        placed++;
-      } else {
-        // e.g. loc ["body", "params"] from the runtime: a message that names a parameter goes next to it
-        for (const p of mentions(fe.message)) {
-          p.f.setError(fe.message, axisNamed(p.spec, fe.message));
-          reveal(p.f.wrap);
-          placed++;
-        }
-      }
+      } else placed += paramsForm.placeError(fe);
     }
     return { placed };
   }
@@ -717,7 +483,7 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
       first?.focus();
       startMsg.error(
         placed
-          ? `Not started: the server refused a value (${messagesOf(e)}). Correct the highlighted field and press Start again.`
+          ? `Not started: the server refused a value (${errorMessages(e)}). Correct the highlighted field and press Start again.`
           : describeError(e, { 422: "Check the parameters and press Start again." }),
       );
       return;
@@ -737,15 +503,6 @@ export async function sessionNewPage(root: HTMLElement, ctx: PageContext): Promi
   await loadPresets(null);
 }
 
-function readRaw(input: ParamInput): string | boolean {
-  if (input instanceof HTMLInputElement && input.type === "checkbox") return input.checked;
-  return input.value;
-}
-
-function writeRaw(input: ParamInput, v: string | boolean): void {
-  if (input instanceof HTMLInputElement && input.type === "checkbox") input.checked = Boolean(v);
-  else input.value = String(v);
-}
 
 /** One line about a device: kind, state, and the useful parts of its info. */
 export function describeDevice(d: Device): string {
