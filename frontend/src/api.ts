@@ -399,12 +399,20 @@ export class ApiClient {
   }
 
   // ---- presets ----
-  /** A patient's presets by name, each with its newest version (archived ones left out). */
-  listPresets(patientId: number, q: { controller?: string } = {}, signal?: AbortSignal): Promise<Preset[]> {
+  /** A patient's presets by name, each with its newest version (archived ones left out unless asked for). */
+  listPresets(patientId: number, q: { controller?: string; include_archived?: boolean } = {}, signal?: AbortSignal): Promise<Preset[]> {
     return this.request("GET", `/patients/${encodeURIComponent(patientId)}/presets`, { query: q, signal });
   }
   createPreset(patientId: number, p: PresetCreate): Promise<Preset> {
     return this.request("POST", `/patients/${encodeURIComponent(patientId)}/presets`, { json: p });
+  }
+  /** One preset with every version, oldest first. */
+  getPreset(presetId: number, signal?: AbortSignal): Promise<Preset & { versions: PresetVersion[] }> {
+    return this.request("GET", `/presets/${encodeURIComponent(presetId)}`, { signal });
+  }
+  /** Archive a preset (it leaves the lists; no session starts from it) or restore it. */
+  setPresetArchived(presetId: number, archived: boolean): Promise<Preset & { versions: PresetVersion[] }> {
+    return this.request("PATCH", `/presets/${encodeURIComponent(presetId)}`, { json: { archived } });
   }
   /** A new version of a preset: its complete parameters from now on. */
   addPresetVersion(presetId: number, v: { params: Record<string, unknown>; note?: string }): Promise<PresetVersion> {
@@ -425,7 +433,7 @@ export class ApiClient {
 
   // ---- sessions ----
   listSessions(
-    q: { patient_id?: number; status?: string; offset?: number; limit?: number } = {},
+    q: { patient_id?: number; controller?: string; status?: string; offset?: number; limit?: number } = {},
     signal?: AbortSignal,
   ): Promise<Page<Session>> {
     return this.request("GET", "/sessions", { query: q, signal });
