@@ -10,6 +10,7 @@ export type RouteName =
   | "home"
   | "patients"
   | "patient"
+  | "preset"
   | "sessions"
   | "sessionNew"
   | "session";
@@ -19,6 +20,7 @@ export const ROUTES: ReadonlyArray<{ name: RouteName; pattern: string }> = [
   { name: "home", pattern: "/" },
   { name: "patients", pattern: "/patients" },
   { name: "patient", pattern: "/patients/:id(\\d+)" },
+  { name: "preset", pattern: "/presets/:id(\\d+)" },
   { name: "sessions", pattern: "/sessions" },
   { name: "sessionNew", pattern: "/sessions/new" },
   { name: "session", pattern: "/sessions/:id(\\d+)" },

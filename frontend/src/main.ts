@@ -8,6 +8,7 @@ import type { RouteMatch } from "./router";
 import { loginPage } from "./pages/login";
 import { patientsPage } from "./pages/patients";
 import { patientPage } from "./pages/patient";
+import { presetPage } from "./pages/preset";
 import { sessionsPage } from "./pages/sessions";
 import { sessionNewPage } from "./pages/sessionNew";
 import { sessionPage } from "./pages/session";
@@ -19,13 +20,14 @@ const PAGES: Record<Exclude<RouteName, "home">, PageFn> = {
   login: loginPage,
   patients: patientsPage,
   patient: patientPage,
+  preset: presetPage,
   sessions: sessionsPage,
   sessionNew: sessionNewPage,
   session: sessionPage,
 };
 
 const NAV: Array<{ href: string; label: string; routes: RouteName[] }> = [
-  { href: "/patients", label: "Patients", routes: ["patients", "patient"] },
+  { href: "/patients", label: "Patients", routes: ["patients", "patient", "preset"] },
   { href: "/sessions", label: "Sessions", routes: ["sessions", "session"] },
   { href: "/sessions/new", label: "New session", routes: ["sessionNew"] },
 ];

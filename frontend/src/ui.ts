@@ -198,3 +198,42 @@ export function facts(rows: Array<[string, Node | string]>, testid?: string): HT
   );
 }
 
+
+/**
+ * A button that asks before it acts: its click shows the question with Confirm and Cancel; Confirm runs
+ * `act` (the button stays disabled meanwhile). Test ids: `testid` and `testid-confirm`.
+ */
+export function confirmButton(opts: {
+  label: string;
+  question: string;
+  confirmLabel: string;
+  testid: string;
+  danger?: boolean;
+  act: () => Promise<void>;
+}): HTMLElement {
+  const open = h("button", { type: "button", class: "btn", testid: opts.testid }, opts.label);
+  const yes = h("button", { type: "button", class: `btn btn-small${opts.danger ? " btn-danger" : ""}`, testid: `${opts.testid}-confirm` }, opts.confirmLabel);
+  const no = h("button", { type: "button", class: "btn btn-small" }, "Cancel");
+  const ask = h("div", { class: "msg msg-info confirm-ask", role: "group", "aria-label": opts.label },
+    h("p", null, opts.question), h("div", { class: "actions" }, yes, no));
+  ask.hidden = true;
+  open.addEventListener("click", () => {
+    ask.hidden = false;
+    open.hidden = true;
+    yes.focus();
+  });
+  no.addEventListener("click", () => {
+    ask.hidden = true;
+    open.hidden = false;
+    open.focus();
+  });
+  yes.addEventListener("click", async () => {
+    yes.disabled = true;
+    try {
+      await opts.act();
+    } finally {
+      yes.disabled = false;
+    }
+  });
+  return h("div", { class: "confirm" }, open, ask);
+}
