@@ -44,10 +44,16 @@ def test_every_page_passes_axe(stack: Stack, page, tmp_path: Path):
     sign_in(stack, page, username="clinician", without_3d_view=True)
     page.get_by_test_id("patients-table").locator("tbody tr").first.wait_for()
     _check(page, "/patients", found)
-    for path in ("/patients/1", "/sessions", "/sessions/new", "/no-such-page"):
+    with stack.client("clinician") as client:
+        preset = client.post("/api/v1/patients/1/presets", json={"name": "Accessibility check", "controller": "tpi",
+                                                                "params": {"R_a": 6.0}, "note": ""})
+        assert preset.status_code == 201, preset.text
+    for path in ("/patients/1", f"/presets/{preset.json()['id']}", "/sessions", "/sessions/new", "/no-such-page"):
         page.goto(f"{stack.url}{path}")
         page.wait_for_load_state("networkidle")
         _check(page, path, found)
+    with stack.client("clinician") as client:  # out of the other tests' preset lists
+        client.patch(f"/api/v1/presets/{preset.json()['id']}", json={"archived": True}).raise_for_status()
 
     session_id = bench.start_session(stack, "pvsed-1")
     try:
