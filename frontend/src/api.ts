@@ -3,9 +3,12 @@
 // triggers `onUnauthorized` (the app sends the user back to /login).
 
 import type {
+  AuditEntry,
   Calibration,
   ControllerInfo,
   Device,
+  DeviceRegister,
+  DeviceUpdate,
   ForcedMode,
   Page,
   Patient,
@@ -20,6 +23,9 @@ import type {
   Telemetry,
   TokenResponse,
   User,
+  UserAccount,
+  UserCreate,
+  UserUpdate,
   ReplayFrame,
   ViewerInfo,
 } from "./types";
@@ -411,9 +417,37 @@ export class ApiClient {
     return this.request("POST", `/presets/${encodeURIComponent(presetId)}/versions`, { json: v });
   }
 
+  // ---- users (admin) ----
+  listUsers(q: { offset?: number; limit?: number } = {}, signal?: AbortSignal): Promise<Page<UserAccount>> {
+    return this.request("GET", "/users", { query: q, signal });
+  }
+  createUser(u: UserCreate): Promise<UserAccount> {
+    return this.request("POST", "/users", { json: u });
+  }
+  updateUser(id: number, u: UserUpdate): Promise<UserAccount> {
+    return this.request("PATCH", `/users/${encodeURIComponent(id)}`, { json: u });
+  }
+  /** Lift a lockout after failed sign-ins. */
+  unlockUser(id: number): Promise<UserAccount> {
+    return this.request("POST", `/users/${encodeURIComponent(id)}/unlock`);
+  }
+
+  // ---- audit log (admin) ----
+  listAudit(q: Query = {}, signal?: AbortSignal): Promise<Page<AuditEntry>> {
+    return this.request("GET", "/audit", { query: q, signal });
+  }
+
   // ---- devices & controllers ----
-  listDevices(signal?: AbortSignal): Promise<Device[]> {
-    return this.request("GET", "/devices", { signal });
+  /** The register merged with the bus's online devices; retired ones only when asked for. */
+  listDevices(signal?: AbortSignal, opts: { includeRetired?: boolean } = {}): Promise<Device[]> {
+    return this.request("GET", "/devices", { query: { include_retired: opts.includeRetired || undefined }, signal });
+  }
+  registerDevice(d: DeviceRegister): Promise<Device> {
+    return this.request("POST", "/devices", { json: d });
+  }
+  /** Edit a registered device's record, or retire it / bring it back (admin). */
+  updateDevice(deviceId: string, d: DeviceUpdate): Promise<Device> {
+    return this.request("PATCH", `/devices/${encodeURIComponent(deviceId)}`, { json: d });
   }
   /** Leave a latched protective stop / E-stop (not in the original contract; the backend has it). */
   resetDevice(deviceId: string): Promise<Device> {

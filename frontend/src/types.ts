@@ -15,6 +15,29 @@ export interface User {
   role: Role | string;
 }
 
+/** An account as the administrator sees it (GET /users). */
+export interface UserAccount extends User {
+  is_active: boolean;
+  created_at: string;
+  /** Set while failed sign-ins lock the account (POST /users/{id}/unlock lifts it). */
+  locked_until: string | null;
+}
+
+export interface UserCreate {
+  username: string;
+  full_name?: string;
+  role: Role;
+  password: string;
+}
+
+/** Only the fields sent change (none may be null). */
+export interface UserUpdate {
+  full_name?: string;
+  role?: Role;
+  is_active?: boolean;
+  password?: string;
+}
+
 export interface TokenResponse {
   access_token: string;
   token_type: string;
@@ -69,6 +92,35 @@ export interface Device {
   info: Record<string, unknown> | null;
   /** Is a control runtime serving this device? */
   runtime_online?: boolean;
+}
+
+/** Fields of the clinic's record of a device (POST /devices takes them with its id and kind). */
+export interface DeviceRecord {
+  name: string;
+  location: string;
+  serial_number: string;
+  notes: string;
+}
+
+export interface DeviceRegister extends DeviceRecord {
+  device_id: string;
+  kind: string;
+}
+
+export type DeviceUpdate = Partial<DeviceRecord> & { retired?: boolean };
+
+/** One row of the audit log: who did what, when, with the fields changed (before → after). */
+export interface AuditEntry {
+  id: number;
+  at: string;
+  /** null: the system did it (e.g. a lockout after failed sign-ins). */
+  user_id: number | null;
+  action: string;
+  entity: string;
+  entity_id: string;
+  before: Record<string, unknown> | null;
+  after: Record<string, unknown> | null;
+  client_address: string | null;
 }
 
 /** Bounds of each item of an "array" property (a per-axis pair). */
