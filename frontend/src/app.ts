@@ -12,7 +12,10 @@ export type RouteName =
   | "patient"
   | "sessions"
   | "sessionNew"
-  | "session";
+  | "session"
+  | "adminUsers"
+  | "adminDevices"
+  | "adminAudit";
 
 export const ROUTES: ReadonlyArray<{ name: RouteName; pattern: string }> = [
   { name: "login", pattern: "/login" },
@@ -22,6 +25,9 @@ export const ROUTES: ReadonlyArray<{ name: RouteName; pattern: string }> = [
   { name: "sessions", pattern: "/sessions" },
   { name: "sessionNew", pattern: "/sessions/new" },
   { name: "session", pattern: "/sessions/:id(\\d+)" },
+  { name: "adminUsers", pattern: "/admin/users" },
+  { name: "adminDevices", pattern: "/admin/devices" },
+  { name: "adminAudit", pattern: "/admin/audit" },
 ];
 
 export interface PageContext {

@@ -12,6 +12,11 @@ import { sessionsPage } from "./pages/sessions";
 import { sessionNewPage } from "./pages/sessionNew";
 import { sessionPage } from "./pages/session";
 import { notFoundPage } from "./pages/notFound";
+import { adminOnly } from "./pages/adminOnly";
+import { adminUsersPage } from "./pages/adminUsers";
+import { adminDevicesPage } from "./pages/adminDevices";
+import { adminAuditPage } from "./pages/adminAudit";
+import { isAdmin } from "./admin";
 
 window.__rehab = window.__rehab ?? { samplesReceived: 0 };
 
@@ -22,12 +27,22 @@ const PAGES: Record<Exclude<RouteName, "home">, PageFn> = {
   sessions: sessionsPage,
   sessionNew: sessionNewPage,
   session: sessionPage,
+  adminUsers: adminOnly("manage user accounts", adminUsersPage),
+  adminDevices: adminOnly("register, edit or retire devices", adminDevicesPage),
+  adminAudit: adminOnly("read the audit log", adminAuditPage),
 };
 
 const NAV: Array<{ href: string; label: string; routes: RouteName[] }> = [
   { href: "/patients", label: "Patients", routes: ["patients", "patient"] },
   { href: "/sessions", label: "Sessions", routes: ["sessions", "session"] },
   { href: "/sessions/new", label: "New session", routes: ["sessionNew"] },
+];
+
+/** Shown to administrators only (the pages themselves refuse anyone else too). */
+const ADMIN_NAV: Array<{ href: string; label: string; routes: RouteName[] }> = [
+  { href: "/admin/users", label: "Users", routes: ["adminUsers"] },
+  { href: "/admin/devices", label: "Devices", routes: ["adminDevices"] },
+  { href: "/admin/audit", label: "Audit log", routes: ["adminAudit"] },
 ];
 
 const rootEl = document.getElementById("app") as HTMLElement;
@@ -58,22 +73,19 @@ function renderHeader(route: RouteName | null): void {
     setChildren(header, h("div", { class: "brand" }, "Rehab dashboard"));
     return;
   }
-  const nav = h(
-    "nav",
-    { "aria-label": "Main" },
+  const u = app.user;
+  const links = (items: typeof NAV) =>
     h(
       "ul",
       null,
-      NAV.map((n) =>
-        h(
-          "li",
-          null,
-          h("a", { href: n.href, "aria-current": route && n.routes.includes(route) ? "page" : null }, n.label),
-        ),
+      items.map((n) =>
+        h("li", null, h("a", { href: n.href, "aria-current": route && n.routes.includes(route) ? "page" : null }, n.label)),
       ),
-    ),
-  );
-  const u = app.user;
+    );
+  const nav = h("nav", { "aria-label": "Main" }, links(NAV));
+  const adminNav = isAdmin(u)
+    ? h("nav", { "aria-label": "Administration", class: "admin-nav", testid: "admin-nav" }, h("span", { class: "nav-group", "aria-hidden": "true" }, "Admin"), links(ADMIN_NAV))
+    : null;
   const who = h(
     "div",
     { class: "user", testid: "current-user" },
@@ -81,7 +93,7 @@ function renderHeader(route: RouteName | null): void {
     u ? h("span", { class: `role role-${u.role}` }, u.role) : null,
     h("button", { type: "button", class: "btn btn-ghost", testid: "logout", onclick: () => app.logout() }, "Log out"),
   );
-  setChildren(header, h("a", { class: "brand", href: "/patients" }, "Rehab dashboard"), nav, who);
+  setChildren(header, h("a", { class: "brand", href: "/patients" }, "Rehab dashboard"), nav, adminNav, who);
 }
 
 async function onRoute(match: RouteMatch<RouteName> | null, url: string): Promise<void> {

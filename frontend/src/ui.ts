@@ -1,5 +1,6 @@
 // Small reusable pieces: labelled fields with error slots, tables, pagers.
 
+import { ApiError } from "./api";
 import { h, uid } from "./dom";
 import { LIVE_STATUSES, type Session } from "./types";
 import { formatDateTime, formatDuration, sessionDurationSeconds } from "./units";
@@ -198,3 +199,46 @@ export function facts(rows: Array<[string, Node | string]>, testid?: string): HT
   );
 }
 
+
+/**
+ * Put the server's messages about named fields next to those fields (FastAPI's 422, or a flat `errors` list);
+ * true if any was shown. Messages about fields the form does not have are left to the caller.
+ */
+export function showFieldErrors(err: unknown, fields: Record<string, Field>): boolean {
+  if (!(err instanceof ApiError)) return false;
+  let shown = false;
+  for (const fe of err.fieldErrors) {
+    if (fe.field && fields[fe.field]) {
+      fields[fe.field].setError(fe.message);
+      shown = true;
+    }
+  }
+  return shown;
+}
+
+/** A two-step action: the question with Confirm / Cancel buttons (Cancel has the focus when it opens). */
+export function confirmAsk(opts: {
+  text: string;
+  confirmLabel: string;
+  testid: string;
+  onConfirm: () => void | Promise<void>;
+  onCancel: () => void;
+}): { el: HTMLElement; focus(): void } {
+  const ok = h("button", { type: "button", class: "btn btn-small btn-danger", testid: `${opts.testid}-confirm` }, opts.confirmLabel);
+  const cancel = h("button", { type: "button", class: "btn btn-small", testid: `${opts.testid}-cancel`, onclick: opts.onCancel }, "Cancel");
+  ok.addEventListener("click", async () => {
+    ok.disabled = true;
+    try {
+      await opts.onConfirm();
+    } finally {
+      ok.disabled = false;
+    }
+  });
+  const el = h(
+    "div",
+    { class: "msg msg-info reset-ask", role: "group", "aria-label": opts.confirmLabel, testid: opts.testid },
+    h("p", null, opts.text),
+    h("div", { class: "actions" }, ok, cancel),
+  );
+  return { el, focus: () => cancel.focus() };
+}
