@@ -3,7 +3,7 @@
 
 import type { Query } from "./api";
 import type { AuditEntry, Device, DeviceRegister, Role } from "./types";
-import { parseTimestamp } from "./units";
+import { formatDateTime, parseTimestamp } from "./units";
 
 export const ROLES: readonly Role[] = ["admin", "clinician", "therapist"];
 
@@ -123,10 +123,13 @@ export interface DiffRow {
   after: string | null;
 }
 
-/** One value as the audit table shows it: text as is, everything else as JSON. */
+/** An instant as the backend writes it into the audit log (ISO 8601, with or without a zone). */
+const ISO_INSTANT = /^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}(:\d{2}(\.\d+)?)?([zZ]|[+-]\d\d:?\d\d)?$/;
+
+/** One value as the audit table shows it: instants in local time, other text as is, everything else as JSON. */
 export function formatValue(v: unknown): string {
   if (v === null || v === undefined) return "—";
-  if (typeof v === "string") return v === "" ? "“”" : v;
+  if (typeof v === "string") return v === "" ? "“”" : ISO_INSTANT.test(v) ? formatDateTime(v) : v;
   return JSON.stringify(v);
 }
 

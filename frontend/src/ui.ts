@@ -1,6 +1,6 @@
 // Small reusable pieces: labelled fields with error slots, tables, pagers.
 
-import { ApiError } from "./api";
+import { ApiError, describeError } from "./api";
 import { h, uid } from "./dom";
 import { LIVE_STATUSES, type Session } from "./types";
 import { formatDateTime, formatDuration, sessionDurationSeconds } from "./units";
@@ -216,6 +216,17 @@ export function showFieldErrors(err: unknown, fields: Record<string, Field>): bo
   return shown;
 }
 
+/** A failed save: the server's messages next to the fields it named, else its message in the form's box. */
+export function showSaveError(
+  err: unknown,
+  fields: Record<string, Field>,
+  msg: { error(text: string): void },
+  hints: Partial<Record<number, string>> = {},
+): void {
+  if (showFieldErrors(err, fields)) msg.error("The server refused some values: correct the highlighted fields and try again.");
+  else msg.error(describeError(err, hints));
+}
+
 /** A two-step action: the question with Confirm / Cancel buttons (Cancel has the focus when it opens). */
 export function confirmAsk(opts: {
   text: string;
@@ -241,4 +252,41 @@ export function confirmAsk(opts: {
     h("div", { class: "actions" }, ok, cancel),
   );
   return { el, focus: () => cancel.focus() };
+}
+
+/**
+ * A form in a card: title, fields (in the two-column grid), message, Save and Cancel. `onSubmit` runs after the
+ * previous messages are cleared; the submit button is disabled while it runs.
+ */
+export function formCard(opts: {
+  title: string;
+  fields: Record<string, Field>;
+  msg: { el: HTMLElement; clear(): void };
+  submitLabel: string;
+  testid: string;
+  onCancel: () => void;
+  onSubmit: () => Promise<void>;
+}): HTMLFormElement {
+  const titleId = uid("form-title");
+  const submit = h("button", { type: "submit", class: "btn btn-primary", testid: `${opts.testid}-save` }, opts.submitLabel);
+  const form = h(
+    "form",
+    { class: "card form-grid", novalidate: true, "aria-labelledby": titleId, testid: opts.testid },
+    h("h2", { id: titleId }, opts.title),
+    h("div", { class: "grid-2" }, Object.values(opts.fields).map((f) => f.wrap)),
+    opts.msg.el,
+    h("div", { class: "actions" }, submit, h("button", { type: "button", class: "btn", onclick: opts.onCancel }, "Cancel")),
+  );
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    opts.msg.clear();
+    Object.values(opts.fields).forEach((f) => f.setError(null));
+    submit.disabled = true;
+    try {
+      await opts.onSubmit();
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return form;
 }

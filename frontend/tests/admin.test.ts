@@ -16,6 +16,7 @@ import {
   type AuditFilters,
 } from "../src/admin";
 import type { Device } from "../src/types";
+import { formatDateTime } from "../src/units";
 
 describe("roles and lockouts", () => {
   it("knows an administrator", () => {
@@ -96,6 +97,10 @@ describe("before → after", () => {
     expect(formatValue(null)).toBe("—");
     expect(formatValue(false)).toBe("false");
     expect(formatValue({ a: [1, 2] })).toBe('{"a":[1,2]}');
+    // instants (e.g. a lockout's end) in local time, not as ISO text
+    expect(formatValue("2026-12-13T17:28:51.030674Z")).toBe(formatDateTime("2026-12-13T17:28:51.030674Z"));
+    expect(formatValue("2026-12-13T17:28:51")).not.toContain("T17");
+    expect(formatValue("2026-12-13 is a date")).toBe("2026-12-13 is a date");
   });
   it("lists an update's fields in the server's order, then the ones only before had", () => {
     expect(diffRows({ role: "clinician", gone: 1 }, { role: "therapist", is_active: false })).toEqual([

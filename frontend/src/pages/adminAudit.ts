@@ -55,7 +55,7 @@ export async function adminAuditPage(root: HTMLElement, ctx: PageContext): Promi
   });
 
   const msg = messageBox("audit-error");
-  const listArea = h("div", { class: "list-area", "aria-busy": "true" }, h("p", { class: "loading" }, "Loading the audit log…"));
+  const listArea = h("div", { class: "list-area admin-list", "aria-busy": "true" }, h("p", { class: "loading" }, "Loading the audit log…"));
   const clearBtn = h("button", { type: "button", class: "btn", testid: "audit-clear" }, "Clear filters");
   const form = h(
     "form",
@@ -123,18 +123,19 @@ export async function adminAuditPage(root: HTMLElement, ctx: PageContext): Promi
     }
   };
 
+  show(filters);
   // The user filter needs the accounts first (and the table their names), so a bookmarked ?user= shows selected.
   try {
     const users = await api.listUsers({ limit: 500 }, ctx.signal);
     for (const u of users.items) {
       names.set(u.id, u.username);
-      user.input.append(h("option", { value: String(u.id) }, u.full_name ? `${u.username} (${u.full_name})` : u.username));
+      user.input.append(h("option", { value: String(u.id), title: u.full_name || null }, u.username));
     }
   } catch (e) {
     if (ctx.signal.aborted) return;
     msg.error(`Could not load the list of users; the log is shown by user number. ${describeError(e)}`);
   }
-  show(filters);
+  user.input.value = filters.user;
   await load();
 }
 

@@ -3,7 +3,7 @@ import { deviceState, registerPrefill } from "../admin";
 import { describeError } from "../api";
 import { badge, h, messageBox, setChildren } from "../dom";
 import type { Device, DeviceRecord, DeviceRegister } from "../types";
-import { confirmAsk, field, showFieldErrors, table, type Field } from "../ui";
+import { confirmAsk, field, formCard, showSaveError, table, type Field } from "../ui";
 
 const STATE_LABEL = { registered: "registered", retired: "retired", unregistered: "not registered" } as const;
 const RECORD_FIELDS: Array<{ name: keyof DeviceRecord; label: string; hint?: string; max: number }> = [
@@ -20,7 +20,7 @@ export async function adminDevicesPage(root: HTMLElement, ctx: PageContext): Pro
 
   const msg = messageBox("devices-msg");
   const panel = h("div", { id: "device-panel" });
-  const listArea = h("div", { class: "list-area", "aria-busy": "true" }, h("p", { class: "loading" }, "Loading devices…"));
+  const listArea = h("div", { class: "list-area admin-list", "aria-busy": "true" }, h("p", { class: "loading" }, "Loading devices…"));
   const newBtn = h(
     "button",
     { type: "button", class: "btn btn-primary", "aria-controls": "device-panel", testid: "register-device-toggle" },
@@ -57,7 +57,7 @@ export async function adminDevicesPage(root: HTMLElement, ctx: PageContext): Pro
       "The clinic's register merged with the devices on the bus. A retired device stays on record but cannot start sessions.",
     ),
     panel,
-    h("div", { class: "toolbar" }, h("span", { class: "field-check" }, h("label", { for: "devices-show-retired" }, "Show retired devices"), retiredBox), refresh),
+    h("div", { class: "toolbar" }, h("label", { for: "devices-show-retired", class: "check" }, retiredBox, " Show retired devices"), refresh),
     msg.el,
     listArea,
   );
@@ -109,7 +109,7 @@ export async function adminDevicesPage(root: HTMLElement, ctx: PageContext): Pro
         table(
           "devices-table",
           "Devices",
-          ["Device", "On the bus", "Kind", "Name", "Location", "Serial number", "Record", "Actions"],
+          ["Device", "Online", "Kind", "Name", "Location", "Serial number", "Record", "Actions"],
           devices.map((d) => [
             h("span", { class: "code" }, d.device_id),
             d.online ? badge("online", "online", `device-online-${d.device_id}`) : badge("offline", "offline", `device-online-${d.device_id}`),
@@ -133,6 +133,7 @@ export async function adminDevicesPage(root: HTMLElement, ctx: PageContext): Pro
 
   retiredBox.addEventListener("change", () => {
     showRetired = retiredBox.checked;
+    msg.clear();
     ctx.app.router.updateQuery(new URLSearchParams(showRetired ? { retired: "1" } : {}));
     void load();
   });
@@ -163,40 +164,30 @@ function deviceForm(
     input.value = initial[f.name];
     fields[f.name] = field(f.label, input, { hint: f.hint ?? "Optional." });
   }
-  const submit = h("button", { type: "submit", class: "btn btn-primary", testid: "device-form-save" }, editing ? "Save" : "Register device");
-  const title = editing ? `Edit ${initial.device_id}` : "Register a device";
-  const form = h(
-    "form",
-    { class: "card form-grid", novalidate: true, "aria-labelledby": "device-form-title", testid: "device-form" },
-    h("h2", { id: "device-form-title" }, title),
-    h("div", { class: "grid-2" }, Object.values(fields).map((f) => f.wrap)),
-    msg.el,
-    h("div", { class: "actions" }, submit, h("button", { type: "button", class: "btn", onclick: cancel }, "Cancel")),
-  );
+  const val = (k: string) => fields[k].input.value.trim();
 
-  form.addEventListener("submit", async (ev) => {
-    ev.preventDefault();
-    msg.clear();
-    Object.values(fields).forEach((f) => f.setError(null));
-    const val = (k: string) => fields[k].input.value.trim();
-    const record: DeviceRecord = { name: val("name"), location: val("location"), serial_number: val("serial_number"), notes: val("notes") };
-    if (!editing) {
-      const missing = (["device_id", "kind"] as const).filter((k) => !val(k));
-      for (const k of missing) fields[k].setError(k === "device_id" ? "Enter the device's id on the bus." : "Enter the device's kind.");
-      if (missing.length) return fields[missing[0]].input.focus();
-    }
-    submit.disabled = true;
-    try {
-      const d = editing
-        ? await ctx.app.api.updateDevice(initial.device_id, record)
-        : await ctx.app.api.registerDevice({ device_id: val("device_id"), kind: val("kind"), ...record });
-      await saved(d);
-    } catch (e) {
-      if (showFieldErrors(e, fields)) msg.error("The server refused some values: correct the highlighted fields and try again.");
-      else msg.error(describeError(e, { 409: "Edit the registered device instead, or choose another id." }));
-    } finally {
-      submit.disabled = false;
-    }
+  return formCard({
+    title: editing ? `Edit ${initial.device_id}` : "Register a device",
+    fields,
+    msg,
+    submitLabel: editing ? "Save" : "Register device",
+    testid: "device-form",
+    onCancel: cancel,
+    onSubmit: async () => {
+      const record: DeviceRecord = { name: val("name"), location: val("location"), serial_number: val("serial_number"), notes: val("notes") };
+      if (!editing) {
+        const missing = (["device_id", "kind"] as const).filter((k) => !val(k));
+        for (const k of missing) fields[k].setError(k === "device_id" ? "Enter the device's id on the bus." : "Enter the device's kind.");
+        if (missing.length) return fields[missing[0]].input.focus();
+      }
+      try {
+        const d = editing
+          ? await ctx.app.api.updateDevice(initial.device_id, record)
+          : await ctx.app.api.registerDevice({ device_id: val("device_id"), kind: val("kind"), ...record });
+        await saved(d);
+      } catch (e) {
+        showSaveError(e, fields, msg, { 409: "Edit the registered device instead, or choose another id." });
+      }
+    },
   });
-  return form;
 }

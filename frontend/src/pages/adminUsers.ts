@@ -3,7 +3,7 @@ import { isLocked, ROLES } from "../admin";
 import { ApiError, describeError } from "../api";
 import { badge, h, messageBox, setChildren } from "../dom";
 import type { Role, UserAccount } from "../types";
-import { confirmAsk, field, pager, showFieldErrors, table, type Field } from "../ui";
+import { confirmAsk, field, formCard, pager, showSaveError, table, type Field } from "../ui";
 import { formatDateTime } from "../units";
 
 const LIMIT = 100;
@@ -19,7 +19,7 @@ export async function adminUsersPage(root: HTMLElement, ctx: PageContext): Promi
   let offset = Math.max(0, Number(ctx.query.get("offset") ?? 0) || 0);
 
   const msg = messageBox("users-msg");
-  const listArea = h("div", { class: "list-area", "aria-busy": "true" }, h("p", { class: "loading" }, "Loading users…"));
+  const listArea = h("div", { class: "list-area admin-list", "aria-busy": "true" }, h("p", { class: "loading" }, "Loading users…"));
   const panel = h("div", { id: "user-panel" });
   const newBtn = h(
     "button",
@@ -160,7 +160,7 @@ export async function adminUsersPage(root: HTMLElement, ctx: PageContext): Promi
       h("span", { class: "inline-controls" }, roleSel, roleBtn),
       h(
         "span",
-        { class: "inline-controls", testid: `user-status-${u.username}` },
+        { class: "badges", testid: `user-status-${u.username}` },
         u.is_active ? badge("active", "active") : badge("deactivated", "inactive"),
         locked ? badge(`locked until ${formatDateTime(u.locked_until)}`, "locked") : null,
       ),
@@ -205,12 +205,6 @@ function passwordInput(testid: string): HTMLInputElement {
   return h("input", { type: "password", name: "password", autocomplete: "new-password", minlength: "8", maxlength: "256", required: true, testid });
 }
 
-/** Messages of a failed save: next to the fields the server named, else in the form's message box. */
-function showSaveError(e: unknown, fields: Record<string, Field>, msg: ReturnType<typeof messageBox>): void {
-  if (showFieldErrors(e, fields)) msg.error("The server refused some values: correct the highlighted fields and try again.");
-  else msg.error(describeError(e, NO_HINT));
-}
-
 function createForm(ctx: PageContext, close: () => void, created: (u: UserAccount) => Promise<void>): HTMLElement {
   const msg = messageBox("new-user-error");
   const fields: Record<string, Field<HTMLInputElement | HTMLSelectElement>> = {
@@ -222,80 +216,62 @@ function createForm(ctx: PageContext, close: () => void, created: (u: UserAccoun
     password: field("Initial password", passwordInput("new-user-password"), { hint: PASSWORD_HINT }),
   };
   fields.role.input.value = "clinician";
-  const submit = h("button", { type: "submit", class: "btn btn-primary", testid: "create-user" }, "Create user");
-  const form = h(
-    "form",
-    { class: "card form-grid", novalidate: true, "aria-labelledby": "new-user-title" },
-    h("h2", { id: "new-user-title" }, "New user"),
-    h("div", { class: "grid-2" }, Object.values(fields).map((f) => f.wrap)),
-    msg.el,
-    h("div", { class: "actions" }, submit, h("button", { type: "button", class: "btn", onclick: close }, "Cancel")),
-  );
+  const val = (k: string) => fields[k].input.value.trim();
 
-  form.addEventListener("submit", async (ev) => {
-    ev.preventDefault();
-    msg.clear();
-    Object.values(fields).forEach((f) => f.setError(null));
-    const val = (k: string) => fields[k].input.value.trim();
-    const missing = (["username", "password"] as const).filter((k) => !val(k));
-    if (missing.length) {
-      for (const k of missing) fields[k].setError(k === "username" ? "Enter a username." : "Enter an initial password.");
-      fields[missing[0]].input.focus();
-      return;
-    }
-    submit.disabled = true;
-    try {
-      const u = await ctx.app.api.createUser({
-        username: val("username"),
-        full_name: val("full_name"),
-        role: val("role") as Role,
-        password: fields.password.input.value,
-      });
-      await created(u);
-    } catch (e) {
-      if (e instanceof ApiError && e.status === 409) {
-        fields.username.setError(e.message);
-        fields.username.input.focus();
-      } else {
-        showSaveError(e, fields, msg);
+  return formCard({
+    title: "New user",
+    fields,
+    msg,
+    submitLabel: "Create user",
+    testid: "new-user",
+    onCancel: close,
+    onSubmit: async () => {
+      const missing = (["username", "password"] as const).filter((k) => !val(k));
+      if (missing.length) {
+        for (const k of missing) fields[k].setError(k === "username" ? "Enter a username." : "Enter an initial password.");
+        return fields[missing[0]].input.focus();
       }
-    } finally {
-      submit.disabled = false;
-    }
+      try {
+        const u = await ctx.app.api.createUser({
+          username: val("username"),
+          full_name: val("full_name"),
+          role: val("role") as Role,
+          password: fields.password.input.value,
+        });
+        await created(u);
+      } catch (e) {
+        if (e instanceof ApiError && e.status === 409) {
+          fields.username.setError(e.message);
+          fields.username.input.focus();
+        } else {
+          showSaveError(e, fields, msg, NO_HINT);
+        }
+      }
+    },
   });
-  return form;
 }
 
 function passwordForm(u: UserAccount, save: (password: string) => Promise<void>, cancel: () => void): HTMLElement {
   const msg = messageBox("reset-password-error");
   const pw = field(`New password for ${u.username}`, passwordInput("reset-password-input"), { hint: PASSWORD_HINT });
-  const fields: Record<string, Field> = { password: pw };
-  const submit = h("button", { type: "submit", class: "btn btn-primary", testid: "reset-password-save" }, "Set password");
-  const form = h(
-    "form",
-    { class: "card", novalidate: true, "aria-labelledby": "reset-password-title", testid: "reset-password-form" },
-    h("h2", { id: "reset-password-title" }, `Reset the password of ${u.username}`),
-    pw.wrap,
-    msg.el,
-    h("div", { class: "actions" }, submit, h("button", { type: "button", class: "btn", onclick: cancel }, "Cancel")),
-  );
-  form.addEventListener("submit", async (ev) => {
-    ev.preventDefault();
-    msg.clear();
-    pw.setError(null);
-    if (!pw.input.value) {
-      pw.setError("Enter the new password.");
-      pw.input.focus();
-      return;
-    }
-    submit.disabled = true;
-    try {
-      await save(pw.input.value);
-    } catch (e) {
-      showSaveError(e, fields, msg);
-    } finally {
-      submit.disabled = false;
-    }
+  const fields: Record<string, Field<HTMLInputElement>> = { password: pw };
+  return formCard({
+    title: `Reset the password of ${u.username}`,
+    fields,
+    msg,
+    submitLabel: "Set password",
+    testid: "reset-password",
+    onCancel: cancel,
+    onSubmit: async () => {
+      if (!pw.input.value) {
+        pw.setError("Enter the new password.");
+        return pw.input.focus();
+      }
+      try {
+        await save(pw.input.value);
+      } catch (e) {
+        showSaveError(e, fields, msg, NO_HINT);
+      }
+    },
   });
-  return form;
 }
