@@ -36,9 +36,22 @@ def _row(page, table: str, text: str):
     return page.get_by_test_id(table).locator("tbody tr", has_text=text)
 
 
+def _user_id(table, username: str) -> str:
+    """The new user's id, from the Entity column ("user N") of its user.create row."""
+    created = table.locator("tbody tr", has_text="user.create").filter(has_text=username).first
+    created.wait_for(timeout=10_000)
+    return created.locator("td:nth-child(4)").inner_text().strip().split()[-1]
+
+
+def _actions(rows) -> list[str]:
+    """The Action column of audit rows, newest first."""
+    return [a.strip() for a in rows.locator("td:nth-child(3)").all_inner_texts()]
+
+
 @pytest.fixture
 def bus_device(stack: Stack, tmp_path: Path) -> Iterator[str]:
-    """A mock device node on the stack's bus that the clinic has not registered (no runtime: cheap)."""
+    """A mock device node on the stack's bus that the clinic has not registered (no runtime: cheap). Retired
+    afterwards if a test registered it, so that the session's other tests see the register as it was."""
     log = open(tmp_path / "mock-device.log", "wb")
     proc = subprocess.Popen([sys.executable, "-m", "devices.sim", "mock", "--id", BUS_DEVICE, "--rate", "20", "--mode",
                              "client", "--connect", stack.zenoh_endpoint, "--log-level", "WARNING"],
@@ -53,6 +66,9 @@ def bus_device(stack: Stack, tmp_path: Path) -> Iterator[str]:
     finally:
         terminate(proc, timeout=10)
         log.close()
+        with stack.client("admin") as client:
+            if client.get(f"/api/v1/devices/{BUS_DEVICE}").json().get("registered"):
+                client.patch(f"/api/v1/devices/{BUS_DEVICE}", json={"retired": True}).raise_for_status()
 
 
 def test_an_admin_manages_accounts_unlocks_a_lockout_and_reads_it_in_the_audit_log(stack: Stack, page, browser,
@@ -85,7 +101,8 @@ def test_an_admin_manages_accounts_unlocks_a_lockout_and_reads_it_in_the_audit_l
     page.get_by_test_id("new-user-save").click()
     page.get_by_test_id("users-msg").get_by_text(f"User {username} (therapist) created").wait_for()
     row = _row(page, "users-table", username)
-    assert "Nora Nurse" in row.inner_text() and page.get_by_test_id(f"user-role-{username}").input_value() == "therapist"
+    assert "Nora Nurse" in row.inner_text()
+    assert page.get_by_test_id(f"user-role-{username}").input_value() == "therapist"
 
     # the same name again: refused by the server, said by the field
     page.get_by_test_id("new-user-toggle").click()
@@ -162,15 +179,15 @@ def test_an_admin_manages_accounts_unlocks_a_lockout_and_reads_it_in_the_audit_l
     page.get_by_test_id("audit-apply").click()
     wait_for(lambda: "action=user." in page.url, 5, "the filter in the address")
     table = page.get_by_test_id("audit-table")
-    mine = table.locator("tbody tr", has_text=f"user {row_id(page, table, username)}")
+    mine = table.locator("tbody tr", has_text=f"user {_user_id(table, username)}")
     wait_for(lambda: mine.count() >= 6, 10, "the audit rows of the new user")
-    actions = [a.strip() for a in mine.locator("td:nth-child(3)").all_inner_texts()]
+    actions = _actions(mine)
     # newest first: unlock (admin), lock (the system, after 5 failures), password, reactivate, deactivate, role, create
     assert actions[:7] == ["user.unlock", "user.lock", "user.update", "user.update", "user.update", "user.update",
                            "user.create"], actions
     whos = [w.strip() for w in mine.locator("td:nth-child(2)").all_inner_texts()]
     assert whos[:2] == ["admin", "system"], whos
-    assert all(a.startswith("user.") for a in table.locator("tbody td:nth-child(3)").all_inner_texts())
+    assert all(a.startswith("user.") for a in _actions(table.locator("tbody tr")))
     changes = mine.locator("td:nth-child(5)").all_inner_texts()
     assert "role: therapist → clinician" in changes[5], changes
     assert "password: (unchanged) → (changed)" in changes[2], changes
@@ -189,16 +206,8 @@ def test_an_admin_manages_accounts_unlocks_a_lockout_and_reads_it_in_the_audit_l
     page.get_by_label("User", exact=True).select_option(label="admin")
     page.get_by_test_id("audit-apply").click()
     wait_for(lambda: re.search(r"user=\d+", page.url), 5, "the user filter in the address")
-    wait_for(lambda: "user.lock" not in [a.strip() for a in mine.locator("td:nth-child(3)").all_inner_texts()]
-             and mine.count() >= 6, 10, "the admin's rows only")
+    wait_for(lambda: "user.lock" not in _actions(mine) and mine.count() >= 6, 10, "the admin's rows only")
     page.screenshot(path=str(tmp_path / "admin-audit-by-user.png"), full_page=True)
-
-
-def row_id(page, table, username: str) -> str:
-    """The new user's id, from the user.create row's details (entity "user N")."""
-    created = table.locator("tbody tr", has_text="user.create").filter(has_text=username).first
-    created.wait_for(timeout=10_000)
-    return created.locator("td:nth-child(4)").inner_text().strip().split()[-1]
 
 
 def test_an_admin_registers_a_bus_device_and_a_spare_edits_and_retires(stack: Stack, page, bus_device, tmp_path):
@@ -257,7 +266,7 @@ def test_an_admin_registers_a_bus_device_and_a_spare_edits_and_retires(stack: St
     # and the audit log has all three changes
     page.goto(f"{stack.url}/admin/audit?action=device.")
     table = page.get_by_test_id("audit-table")
-    wait_for(lambda: table.locator("tbody tr", has_text="spare-arm-1").count() >= 3, 10, "the device audit rows")
-    spare = [a.strip() for a in table.locator("tbody tr", has_text="spare-arm-1").locator("td:nth-child(3)").all_inner_texts()]
-    assert spare[:3] == ["device.retire", "device.update", "device.register"], spare
-    assert table.locator("tbody tr", has_text=bus_device).locator("td:nth-child(3)").first.inner_text() == "device.register"
+    spare = table.locator("tbody tr", has_text="spare-arm-1")
+    wait_for(lambda: spare.count() >= 3, 10, "the device audit rows")
+    assert _actions(spare)[:3] == ["device.retire", "device.update", "device.register"], _actions(spare)
+    assert _actions(table.locator("tbody tr", has_text=bus_device))[:1] == ["device.register"]
