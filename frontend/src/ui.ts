@@ -1,5 +1,6 @@
 // Small reusable pieces: labelled fields with error slots, tables, pagers.
 
+import { ApiError, describeError } from "./api";
 import { h, uid } from "./dom";
 import { LIVE_STATUSES, type Session } from "./types";
 import { formatDateTime, formatDuration, sessionDurationSeconds } from "./units";
@@ -207,8 +208,8 @@ export function facts(rows: Array<[string, Node | string]>, testid?: string): HT
 
 
 /**
- * A button that asks before it acts: its click shows the question with Confirm and Cancel; Confirm runs
- * `act` (the button stays disabled meanwhile). Test ids: `testid` and `testid-confirm`.
+ * A button that asks before it acts: its click shows the question with Confirm and Cancel (`confirmAsk`);
+ * Confirm runs `act`. Test ids: `testid` (the button) and `testid-confirm`.
  */
 export function confirmButton(opts: {
   label: string;
@@ -219,28 +220,117 @@ export function confirmButton(opts: {
   act: () => Promise<void>;
 }): HTMLElement {
   const open = h("button", { type: "button", class: "btn", testid: opts.testid }, opts.label);
-  const yes = h("button", { type: "button", class: `btn btn-small${opts.danger ? " btn-danger" : ""}`, testid: `${opts.testid}-confirm` }, opts.confirmLabel);
-  const no = h("button", { type: "button", class: "btn btn-small" }, "Cancel");
-  const ask = h("div", { class: "msg msg-info confirm-ask", role: "group", "aria-label": opts.label },
-    h("p", null, opts.question), h("div", { class: "actions" }, yes, no));
-  ask.hidden = true;
+  const ask = confirmAsk({
+    text: opts.question,
+    confirmLabel: opts.confirmLabel,
+    testid: opts.testid,
+    danger: opts.danger,
+    onConfirm: opts.act,
+    onCancel: () => {
+      ask.el.hidden = true;
+      open.hidden = false;
+      open.focus();
+    },
+  });
+  delete ask.el.dataset.testid; // the button carries the test id
+  ask.el.hidden = true;
   open.addEventListener("click", () => {
-    ask.hidden = false;
+    ask.el.hidden = false;
     open.hidden = true;
-    yes.focus();
+    ask.focus();
   });
-  no.addEventListener("click", () => {
-    ask.hidden = true;
-    open.hidden = false;
-    open.focus();
-  });
-  yes.addEventListener("click", async () => {
-    yes.disabled = true;
+  return h("div", { class: "confirm" }, open, ask.el);
+}
+
+/**
+ * Put the server's messages about named fields next to those fields (FastAPI's 422, or a flat `errors` list);
+ * true if any was shown. Messages about fields the form does not have are left to the caller.
+ */
+export function showFieldErrors(err: unknown, fields: Record<string, Field>): boolean {
+  if (!(err instanceof ApiError)) return false;
+  let shown = false;
+  for (const fe of err.fieldErrors) {
+    if (fe.field && fields[fe.field]) {
+      fields[fe.field].setError(fe.message);
+      shown = true;
+    }
+  }
+  return shown;
+}
+
+/** A failed save: the server's messages next to the fields it named, else its message in the form's box. */
+export function showSaveError(
+  err: unknown,
+  fields: Record<string, Field>,
+  msg: { error(text: string): void },
+  hints: Partial<Record<number, string>> = {},
+): void {
+  if (showFieldErrors(err, fields)) msg.error("The server refused some values: correct the highlighted fields and try again.");
+  else msg.error(describeError(err, hints));
+}
+
+/** A two-step action: the question with Confirm / Cancel buttons (Cancel has the focus when it opens). */
+export function confirmAsk(opts: {
+  text: string;
+  confirmLabel: string;
+  testid: string;
+  /** The Confirm button in the danger colour (default). */
+  danger?: boolean;
+  onConfirm: () => void | Promise<void>;
+  onCancel: () => void;
+}): { el: HTMLElement; focus(): void } {
+  const ok = h("button", { type: "button", class: `btn btn-small${opts.danger === false ? "" : " btn-danger"}`, testid: `${opts.testid}-confirm` }, opts.confirmLabel);
+  const cancel = h("button", { type: "button", class: "btn btn-small", testid: `${opts.testid}-cancel`, onclick: opts.onCancel }, "Cancel");
+  ok.addEventListener("click", async () => {
+    ok.disabled = true;
     try {
-      await opts.act();
+      await opts.onConfirm();
     } finally {
-      yes.disabled = false;
+      ok.disabled = false;
     }
   });
-  return h("div", { class: "confirm" }, open, ask);
+  const el = h(
+    "div",
+    { class: "msg msg-info reset-ask", role: "group", "aria-label": opts.confirmLabel, testid: opts.testid },
+    h("p", null, opts.text),
+    h("div", { class: "actions" }, ok, cancel),
+  );
+  return { el, focus: () => cancel.focus() };
+}
+
+/**
+ * A form in a card: title, fields (in the two-column grid), message, Save and Cancel. `onSubmit` runs after the
+ * previous messages are cleared; the submit button is disabled while it runs.
+ */
+export function formCard(opts: {
+  title: string;
+  fields: Record<string, Field>;
+  msg: { el: HTMLElement; clear(): void };
+  submitLabel: string;
+  testid: string;
+  onCancel: () => void;
+  onSubmit: () => Promise<void>;
+}): HTMLFormElement {
+  const titleId = uid("form-title");
+  const submit = h("button", { type: "submit", class: "btn btn-primary", testid: `${opts.testid}-save` }, opts.submitLabel);
+  const form = h(
+    "form",
+    { class: "card form-grid", novalidate: true, "aria-labelledby": titleId, testid: opts.testid },
+    h("h2", { id: titleId }, opts.title),
+    h("div", { class: "grid-2" }, Object.values(opts.fields).map((f) => f.wrap)),
+    opts.msg.el,
+    h("div", { class: "actions" }, submit, h("button", { type: "button", class: "btn", onclick: opts.onCancel }, "Cancel")),
+  );
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    opts.msg.clear();
+    Object.values(opts.fields).forEach((f) => f.setError(null));
+    submit.disabled = true;
+    try {
+      await opts.onSubmit();
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return form;
 }
