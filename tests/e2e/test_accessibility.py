@@ -143,3 +143,14 @@ def test_a_session_can_be_run_with_the_keyboard_alone(stack: Stack, page, tmp_pa
     page.keyboard.press("Enter")
     wait_for(lambda: page.get_by_test_id("session-status").inner_text().strip().lower() != "running", 15,
              "the session to stop")
+
+
+def test_the_admin_pages_pass_axe(stack: Stack, page, tmp_path: Path):
+    found: dict[str, list[dict]] = {}
+    sign_in(stack, page, username="admin", without_3d_view=True)
+    for path in ("/admin/users", "/admin/devices", "/admin/audit"):
+        page.goto(f"{stack.url}{path}")
+        page.wait_for_load_state("networkidle")
+        _check(page, path, found)
+    (tmp_path / "axe-admin.json").write_text(json.dumps(found, indent=2))
+    assert not any(found.values()), json.dumps({k: v for k, v in found.items() if v}, indent=2)
