@@ -15,9 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.browser import CHROMIUM, VIEWPORT, launch
+from benchmarks.browser import VIEWPORT, launch, unavailable
 from benchmarks.live_dashboard import start_session, stop_session
-from benchmarks.stack import DEMO_PASSWORD, ROOT, Stack, start_stack
+from benchmarks.stack import DEMO_PASSWORD, Stack, start_stack
 
 GOAL_MS = 1000.0
 
@@ -93,10 +93,8 @@ def pages_of(session_id: int) -> dict[str, str]:
 def run(repeats: int = 5) -> dict:
     from playwright.sync_api import sync_playwright
 
-    if not Path(CHROMIUM).exists():
-        return {"skipped": f"no Chromium at {CHROMIUM}"}
-    if not (ROOT / "frontend" / "dist" / "index.html").exists():
-        return {"skipped": "the dashboard is not built (make frontend)"}
+    if reason := unavailable():
+        return {"skipped": reason}
     with tempfile.TemporaryDirectory() as tmp:
         stack = start_stack(Path(tmp) / "stack")
         try:

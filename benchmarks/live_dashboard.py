@@ -43,7 +43,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from benchmarks.browser import CHROMIUM, VIEWPORT, launch
+from benchmarks.browser import VIEWPORT, launch, unavailable
 from benchmarks.stack import DEMO_PASSWORD, ROOT, Stack, start_stack
 from devices.node import realtime
 
@@ -244,10 +244,8 @@ def _with_3d_view(browser, base_url: str, session_id: int, seconds: float) -> di
 def run(seconds: float = 10.0) -> dict:
     from playwright.sync_api import sync_playwright
 
-    if not Path(CHROMIUM).exists():
-        return {"skipped": f"no Chromium at {CHROMIUM}"}
-    if not (ROOT / "frontend" / "dist" / "index.html").exists():
-        return {"skipped": "the dashboard is not built (make frontend)"}
+    if reason := unavailable():
+        return {"skipped": reason}
     with tempfile.TemporaryDirectory() as tmp:
         stack = start_stack(Path(tmp) / "stack")
         try:
