@@ -489,6 +489,17 @@ export class ApiClient {
   stopSession(id: number): Promise<Session> {
     return this.request("POST", `/sessions/${encodeURIComponent(id)}/stop`);
   }
+  /** Pause a running session (the device holds; the session can be resumed). */
+  pauseSession(id: number): Promise<Session> {
+    return this.request("POST", `/sessions/${encodeURIComponent(id)}/pause`);
+  }
+  resumeSession(id: number): Promise<Session> {
+    return this.request("POST", `/sessions/${encodeURIComponent(id)}/resume`);
+  }
+  /** Change parameters of the running law; answered once the runtime has them in its loop (its ack). */
+  changeSessionParams(id: number, params: Record<string, unknown>): Promise<Session> {
+    return this.request("PATCH", `/sessions/${encodeURIComponent(id)}/params`, { json: params });
+  }
   /** Force an assistance mode of a running session, or give it back to the controller with "auto". */
   setSessionMode(id: number, mode: ForcedMode): Promise<Session> {
     return this.request("PUT", `/sessions/${encodeURIComponent(id)}/mode`, { json: { mode } });

@@ -1,6 +1,7 @@
 """Two browser contexts on one live session: the therapist who runs it, and a remote therapist signed in
-separately who forces the assistance mode. Both see the change and its event; an E-stop from the first ends
-the session faulted on both pages."""
+separately who forces the assistance mode and changes a parameter (a refused value shown at its field first).
+Both see each change and its event; the first pauses and resumes the session, and an E-stop from the first
+ends it faulted on both pages."""
 
 from __future__ import annotations
 
@@ -91,6 +92,42 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
         with stack.client("admin") as admin:  # and the audit trail says who forced it
             entries = admin.get("/api/v1/audit", params={"action": "session.set_mode", "entity_id": session_id}).json()
         assert [e["user_id"] for e in entries["items"]] == [remote_id], entries
+
+        # the remote therapist changes a parameter: a value the device cannot take is refused at its field, then
+        # a valid one is pending until the runtime acknowledges it, and both pages show it and its event
+        remote.get_by_test_id("live-params").locator("summary").click()
+        k_max = remote.get_by_test_id("param-k_max")
+        k_max.fill("400")
+        remote.get_by_test_id("live-params-apply").click()
+        field_error = remote.locator(".field", has=k_max).locator(".field-error")
+        wait_for(lambda: "maximum stiffness" in field_error.inner_text(), 15, "the device's limit at k_max")
+        assert k_max.get_attribute("aria-invalid") == "true"
+        remote.get_by_test_id("live-params-revert").click()
+        r_a = remote.get_by_test_id("param-R_a")
+        r_a.fill("7")
+        remote.get_by_test_id("live-params-apply").click()
+        message = remote.get_by_test_id("live-params-msg")
+        wait_for(lambda: "acknowledged by the runtime" in message.inner_text(), 15, "the runtime's ack")
+        assert "5° → 7°" in message.inner_text(), message.inner_text()
+        for page in (remote, at_device):
+            changed = page.get_by_test_id("events-list").locator("li.event-params_changed")
+            wait_for(lambda c=changed: c.count() and "R_a = " in c.first.inner_text(), 15, "the params_changed event")
+        at_device.get_by_test_id("live-params").locator("summary").click()
+        wait_for(lambda: at_device.get_by_test_id("param-R_a").input_value() == "7", 10,
+                 "the therapist's form showing the remote change")
+        remote.screenshot(path=str(tmp_path / "remote-params-changed.png"), full_page=True)
+
+        # the therapist pauses and resumes; the remote page follows
+        at_device.get_by_test_id("pause-session").click()
+        for page in (at_device, remote):
+            wait_for(lambda p=page: p.get_by_test_id("session-status").inner_text().strip().lower() == "paused", 15,
+                     "the paused status")
+            wait_for(lambda p=page: p.get_by_test_id("pause-session").inner_text() == "Resume", 5, "a Resume button")
+        at_device.get_by_test_id("pause-session").click()
+        for page in (at_device, remote):
+            wait_for(lambda p=page: p.get_by_test_id("session-status").inner_text().strip().lower() == "running", 15,
+                     "the running status again")
+            assert page.get_by_test_id("pause-session").inner_text() == "Pause"
 
         # E-stop from the therapist's page: both pages end on the faulted session
         at_device.get_by_test_id("estop-session").click()
