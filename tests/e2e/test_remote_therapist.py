@@ -95,7 +95,9 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
 
         # the remote therapist changes a parameter: a value the device cannot take is refused at its field, then
         # a valid one is pending until the runtime acknowledges it, and both pages show it and its event
-        remote.get_by_test_id("live-params").locator("summary").click()
+        panel = remote.get_by_test_id("live-params")
+        panel.locator(":scope > summary").click()
+        panel.locator("summary", has_text="Advanced tuning").click()  # k_max is a tuning parameter
         k_max = remote.get_by_test_id("param-k_max")
         k_max.fill("400")
         remote.get_by_test_id("live-params-apply").click()
@@ -112,7 +114,7 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
         for page in (remote, at_device):
             changed = page.get_by_test_id("events-list").locator("li.event-params_changed")
             wait_for(lambda c=changed: c.count() and "R_a = " in c.first.inner_text(), 15, "the params_changed event")
-        at_device.get_by_test_id("live-params").locator("summary").click()
+        at_device.get_by_test_id("live-params").locator(":scope > summary").click()
         wait_for(lambda: at_device.get_by_test_id("param-R_a").input_value() == "7", 10,
                  "the therapist's form showing the remote change")
         remote.screenshot(path=str(tmp_path / "remote-params-changed.png"), full_page=True)

@@ -283,6 +283,8 @@ export async function renderLive(
     } else if (msg.type === "event") {
       events.add(msg);
       paramsPanel.event(msg);
+      // a pause or resume from another browser (or the backend-loss policy) reaches this page as its event
+      if (msg.kind === "paused" || msg.kind === "resumed") setStatus(msg.kind === "paused" ? "paused" : "running");
       showForcedMode(msg);
       if (msg.kind === "mode_changed" && msg.data) {
         const to = msg.data["to"] ?? msg.data["mode"];
