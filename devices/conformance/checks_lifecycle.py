@@ -43,7 +43,8 @@ def check_lifecycle(ctx: Context) -> CheckResult:
     shown = [s.last_command_seq for s in active]
     sent_seqs = {c.seq for c in sent}
     applied = set(shown) & sent_seqs
-    unknown = sorted(set(shown) - sent_seqs - {state.last_command_seq})
+    # -1: no command applied yet in this activation (a state sent before the first command arrived)
+    unknown = sorted(set(shown) - sent_seqs - {state.last_command_seq, -1})
     backwards = sum(b < a for a, b in zip(shown, shown[1:]))
     # periods from the state a command answered to the first state that shows it applied
     first_shown: dict[int, int] = {}
