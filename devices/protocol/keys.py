@@ -6,6 +6,7 @@ version, so a v2 bus can run beside v1 without either side decoding the other's 
 
 from __future__ import annotations
 
+import functools
 import re
 
 PREFIX = "rehab/v1"
@@ -86,15 +87,20 @@ ALL_SESSION_SPOOLS = f"{PREFIX}/session/*/spool"
 _KEY = re.compile(r"^rehab/v(?P<version>\d+)/(?P<scope>device|runtime|session|backend)/(?P<id>[^/]+)/(?P<topic>[a-z_]+)$")
 
 
+@functools.lru_cache(maxsize=4096)  # a process sees few keys, each on every message: parse each once
+def _parse(key: str) -> tuple[str, str, str]:
+    match = _KEY.match(key)
+    if not match:
+        raise ValueError(f"not a rehab bus key: {key!r}")
+    if match["version"] != PREFIX.split("/v")[1]:
+        raise ValueError(f"key {key!r} is protocol v{match['version']}, this node speaks {PREFIX}")
+    return match["scope"], match["id"], match["topic"]
+
+
 def parse(key: str) -> tuple[str, str, str]:
     """Split a concrete key into ``(scope, id, topic)``; raise ValueError for a foreign key.
 
     >>> parse("rehab/v1/device/pvsed-1/state")
     ('device', 'pvsed-1', 'state')
     """
-    match = _KEY.match(str(key))
-    if not match:
-        raise ValueError(f"not a rehab bus key: {key!r}")
-    if match["version"] != PREFIX.split("/v")[1]:
-        raise ValueError(f"key {key!r} is protocol v{match['version']}, this node speaks {PREFIX}")
-    return match["scope"], match["id"], match["topic"]
+    return _parse(str(key))

@@ -37,7 +37,9 @@ ForcedMode = Literal["auto", "patient_in_charge", "cooperation", "robot_in_charg
 
 
 def _finite(name: str, values: list[float]) -> None:
-    for value in values:
+    if math.isfinite(sum(values)):  # any NaN or inf makes the sum non-finite: one C loop in the common case
+        return
+    for value in values:  # (a finite sum can also overflow: look at each value)
         if not math.isfinite(value):
             raise ValueError(f"{name} holds a non-finite value")
 
