@@ -61,6 +61,15 @@ class BacksteppingLimits:
     sharpness: float = 5.0
 
 
+_LOG_2 = math.log(2.0)
+
+
+def _logcosh(y: float) -> float:
+    """ln cosh y without overflow."""
+    a = abs(y)
+    return a + math.log1p(math.exp(-2.0 * a)) - _LOG_2
+
+
 def soft_clip(x: float, limit: float, sharpness: float = 5.0) -> tuple[float, float, float]:
     """Smooth saturation s(x) = ln(cosh b(x + L) / cosh b(x - L)) / (2b), b = sharpness / L, and s', s''.
 
@@ -71,13 +80,8 @@ def soft_clip(x: float, limit: float, sharpness: float = 5.0) -> tuple[float, fl
         return x, 1.0, 0.0
     b = sharpness / limit
     yp, ym = b * (x + limit), b * (x - limit)
-
-    def logcosh(y: float) -> float:
-        a = abs(y)
-        return a + math.log1p(math.exp(-2.0 * a)) - math.log(2.0)
-
     tp, tm = math.tanh(yp), math.tanh(ym)
-    value = (logcosh(yp) - logcosh(ym)) / (2.0 * b)
+    value = (_logcosh(yp) - _logcosh(ym)) / (2.0 * b)
     return value, 0.5 * (tp - tm), 0.5 * b * ((1.0 - tp * tp) - (1.0 - tm * tm))
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 from ..musculoskeletal.elbow import (
     FOREARM_COM_FRACTION,
@@ -137,15 +138,16 @@ class TpiParams:
         kw.update(overrides)
         return cls(**kw)
 
-    @property
+    # the params are frozen: their derived objects are built once per params object, not once per step
+    @cached_property
     def plant(self) -> PvsedPlant:
         return PvsedPlant(self.J_j, self.B_j, self.J_1, self.B_1, self.m_f, self.l_f)
 
-    @property
+    @cached_property
     def gains(self) -> BacksteppingGains:
         return BacksteppingGains(self.k1, self.k2, self.k3, self.k4, self.motor_error_weight)
 
-    @property
+    @cached_property
     def limits(self) -> BacksteppingLimits:
         """What the position loop may demand: a spring torque the motor can hold with headroom left to move
         its frame (SPRING_TORQUE_SHARE of torque_max), a deflection inside the end stops, tau_1 <= torque_max."""

@@ -27,17 +27,19 @@ def impedance_accel(delta: float, ddelta: float, tau_h: float, M_m: float, K_m: 
 
 def impedance_step(state: ImpedanceState, tau_h: float, dt: float, M_m: float, K_m: float, v_m: float) -> ImpedanceState:
     """Advance the admittance by dt (RK4) with tau_h (N m) and K_m (N m/rad) held over the step."""
-    def f(d: float, dd: float) -> tuple[float, float]:
-        return dd, impedance_accel(d, dd, tau_h, M_m, K_m, v_m)
-
+    # RK4 on (Delta, Delta') with Delta'' = impedance_accel(...), written out on floats (the per-step cost)
+    b = v_m * math.sqrt(K_m)
     d0, v0 = state.delta, state.ddelta
-    k1 = f(d0, v0)
-    k2 = f(d0 + 0.5 * dt * k1[0], v0 + 0.5 * dt * k1[1])
-    k3 = f(d0 + 0.5 * dt * k2[0], v0 + 0.5 * dt * k2[1])
-    k4 = f(d0 + dt * k3[0], v0 + dt * k3[1])
+    a1 = (tau_h - b * v0 - K_m * d0) / M_m
+    d2, v2 = d0 + 0.5 * dt * v0, v0 + 0.5 * dt * a1
+    a2 = (tau_h - b * v2 - K_m * d2) / M_m
+    d3, v3 = d0 + 0.5 * dt * v2, v0 + 0.5 * dt * a2
+    a3 = (tau_h - b * v3 - K_m * d3) / M_m
+    d4, v4 = d0 + dt * v3, v0 + dt * a3
+    a4 = (tau_h - b * v4 - K_m * d4) / M_m
     return ImpedanceState(
-        d0 + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-        v0 + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+        d0 + dt / 6.0 * (v0 + 2 * v2 + 2 * v3 + v4),
+        v0 + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4),
     )
 
 
@@ -101,20 +103,22 @@ def reference_filter_step(s: ReferenceFilterState, u: float, du: float, dt: floa
     a sinusoid of frequency w with a relative error of about 6 (w / p)^2. The states are exact
     derivatives of the filtered reference, which the backstepping law needs up to 4th order. p in rad/s.
     """
-    def f(x: ReferenceFilterState, t: float) -> ReferenceFilterState:
-        return ReferenceFilterState(x.y1, x.y2, x.y3, reference_jerk_rate(x, u + du * t, du, p))
-
-    def add(x: ReferenceFilterState, k: ReferenceFilterState, h: float) -> ReferenceFilterState:
-        return ReferenceFilterState(x.y + h * k.y, x.y1 + h * k.y1, x.y2 + h * k.y2, x.y3 + h * k.y3)
-
-    k1 = f(s, 0.0)
-    k2 = f(add(s, k1, 0.5 * dt), 0.5 * dt)
-    k3 = f(add(s, k2, 0.5 * dt), 0.5 * dt)
-    k4 = f(add(s, k3, dt), dt)
+    # RK4 written out on floats (the per-step cost); the same operations as
+    # k = (y1, y2, y3, reference_jerk_rate(x, u + du t, du, p)) at the four stages
+    c3, c2, c1, c0 = _ref_coeffs(p)
+    y, y1, y2, y3 = s.y, s.y1, s.y2, s.y3
+    half = 0.5 * dt
+    j1 = -c3 * y3 - c2 * y2 - c1 * (y1 - du) - c0 * (y - (u + du * 0.0))
+    b0, b1, b2, b3 = y + half * y1, y1 + half * y2, y2 + half * y3, y3 + half * j1
+    j2 = -c3 * b3 - c2 * b2 - c1 * (b1 - du) - c0 * (b0 - (u + du * half))
+    e0, e1, e2, e3 = y + half * b1, y1 + half * b2, y2 + half * b3, y3 + half * j2
+    j3 = -c3 * e3 - c2 * e2 - c1 * (e1 - du) - c0 * (e0 - (u + du * half))
+    g0, g1, g2, g3 = y + dt * e1, y1 + dt * e2, y2 + dt * e3, y3 + dt * j3
+    j4 = -c3 * g3 - c2 * g2 - c1 * (g1 - du) - c0 * (g0 - (u + du * dt))
     h = dt / 6.0
     return ReferenceFilterState(
-        s.y + h * (k1.y + 2 * k2.y + 2 * k3.y + k4.y),
-        s.y1 + h * (k1.y1 + 2 * k2.y1 + 2 * k3.y1 + k4.y1),
-        s.y2 + h * (k1.y2 + 2 * k2.y2 + 2 * k3.y2 + k4.y2),
-        s.y3 + h * (k1.y3 + 2 * k2.y3 + 2 * k3.y3 + k4.y3),
+        y + h * (y1 + 2 * b1 + 2 * e1 + g1),
+        y1 + h * (y2 + 2 * b2 + 2 * e2 + g2),
+        y2 + h * (y3 + 2 * b3 + 2 * e3 + g3),
+        y3 + h * (j1 + 2 * j2 + 2 * j3 + j4),
     )

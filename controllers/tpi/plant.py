@@ -63,17 +63,17 @@ def lowpass2_step(state: FilterState, x: float, dt: float, omega: float, zeta: f
     y' = s H x: the rate state is a filtered derivative of x. omega in rad/s.
     """
     w2, c = omega * omega, 2.0 * zeta * omega
-
-    def f(y: float, v: float) -> tuple[float, float]:
-        return v, w2 * (x - y) - c * v
-
+    # RK4 on (y, y') written out on floats (the per-step cost)
     y0, v0 = state.value, state.rate
-    k1 = f(y0, v0)
-    k2 = f(y0 + 0.5 * dt * k1[0], v0 + 0.5 * dt * k1[1])
-    k3 = f(y0 + 0.5 * dt * k2[0], v0 + 0.5 * dt * k2[1])
-    k4 = f(y0 + dt * k3[0], v0 + dt * k3[1])
-    return FilterState(y0 + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-                       v0 + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+    a1 = w2 * (x - y0) - c * v0
+    y2, v2 = y0 + 0.5 * dt * v0, v0 + 0.5 * dt * a1
+    a2 = w2 * (x - y2) - c * v2
+    y3, v3 = y0 + 0.5 * dt * v2, v0 + 0.5 * dt * a2
+    a3 = w2 * (x - y3) - c * v3
+    y4, v4 = y0 + dt * v3, v0 + dt * a3
+    a4 = w2 * (x - y4) - c * v4
+    return FilterState(y0 + dt / 6.0 * (v0 + 2 * v2 + 2 * v3 + v4),
+                       v0 + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
 
 
 @dataclass(frozen=True)
