@@ -50,6 +50,7 @@ from devices.protocol.messages import (
     EmgBlock,
     InfoRequest,
     ReferenceState,
+    all_finite,
 )
 from devices.node.lifecycle import transition
 from devices.node.model import Actuation, DeviceModel
@@ -355,7 +356,7 @@ class DeviceNode:
                 self.timing.judge(applied, self._seq - 1)  # did the answer to the previous state make it?
 
         measurement = self.model.measure()
-        if not all(math.isfinite(v) for v in measurement.q) or not all(math.isfinite(v) for v in measurement.qd):
+        if not all_finite(measurement.q) or not all_finite(measurement.qd):
             self.stats["non_finite"] += 1
             self._fault("model produced a non-finite measurement")
         else:

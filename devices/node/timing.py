@@ -11,7 +11,8 @@ Only active periods count, from the first command applied after each activation 
 of a session is not part of the loop's timing). Latency is the *round trip* state → runtime → command,
 through whatever routes between them; the first command answering each state gives one sample.
 
-Everything is preallocated: publication times of the last ``window`` states, the last ``ring`` latency
+Everything is preallocated (Python lists: the node touches one element at a time, where numpy's scalar
+indexing costs more than the bookkeeping itself): publication times of the last ``window`` states, the last ``ring`` latency
 samples. ``arrived`` runs in a bus thread and ``published`` / ``judge`` in the tick thread; each field is
 written by one of them only.
 """
@@ -27,9 +28,9 @@ class CommandTiming:
     def __init__(self, ring: int = 1 << 17, window: int = 1 << 12, clock=time.perf_counter):
         self._clock = clock
         self._window = window
-        self._published_t = np.zeros(window)
-        self._published_seq = np.full(window, -1, dtype=np.int64)
-        self._ring = np.zeros(ring)
+        self._published_t = [0.0] * window
+        self._published_seq = [-1] * window
+        self._ring = [0.0] * ring
         self.armed = False  # set by the node at the first command applied after an activation
         self.last_published = -2  # seq of the last state stamped (-2: none, never the seq before a state)
         self.stamped = 0  # states published while counting
@@ -76,7 +77,7 @@ class CommandTiming:
     def summary(self) -> dict:
         judged = self.on_time + self.late
         n = min(self.samples, len(self._ring))
-        recent = self._ring[:n] if n else np.zeros(1)
+        recent = np.asarray(self._ring[:n]) if n else np.zeros(1)
         return {"ticks_judged": judged, "on_time": self.on_time, "late": self.late,
                 "on_time_ratio": self.on_time / judged if judged else 0.0,
                 "longest_late_run": self.longest_late_run, "states_stamped": self.stamped,

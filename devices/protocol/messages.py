@@ -36,12 +36,15 @@ AssistanceMode = Literal["patient_in_charge", "cooperation", "robot_in_charge"]
 ForcedMode = Literal["auto", "patient_in_charge", "cooperation", "robot_in_charge"]
 
 
+def all_finite(values: list[float]) -> bool:
+    """True when no value is NaN or infinite: one C loop (the sum) in the common case; a sum that is not
+    finite (a NaN, an inf, or finite values that overflow it) looks at each value."""
+    return math.isfinite(sum(values)) or all(math.isfinite(value) for value in values)
+
+
 def _finite(name: str, values: list[float]) -> None:
-    if math.isfinite(sum(values)):  # any NaN or inf makes the sum non-finite: one C loop in the common case
-        return
-    for value in values:  # (a finite sum can also overflow: look at each value)
-        if not math.isfinite(value):
-            raise ValueError(f"{name} holds a non-finite value")
+    if not all_finite(values):
+        raise ValueError(f"{name} holds a non-finite value")
 
 
 def _same_length(dof: int, **fields: list[float]) -> None:
