@@ -31,6 +31,8 @@ def activation(u, A: float) -> np.ndarray:
     if not A_MIN <= A <= 0.0:
         raise ValueError(f"A = {A} is outside [{A_MIN}, 0]")
     x = np.asarray(u, dtype=float)
+    if A == 0.0:  # the series below is exactly x * 1 there (A (u - 1) is ±0), without its five array ops
+        return x * 1.0
     if abs(A) < _SERIES_LIMIT:
         return x * (1.0 + A * (x - 1.0) / 2.0 + A * A * (x - 1.0) * (2.0 * x - 1.0) / 12.0)
     return np.expm1(A * x) / np.expm1(A)

@@ -18,6 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+try:  # the C loop behind scipy.signal.sosfilt (its Python wrapper costs ~10x the filtering of a 20 ms block)
+    from scipy.signal._sosfilt import _sosfilt as _sosfilt_kernel
+except ImportError:  # another scipy layout: the public function, same results
+    _sosfilt_kernel = None
+
 
 @dataclass(frozen=True)
 class EnvelopeConfig:
@@ -102,6 +107,33 @@ def _steady_zi(sos: np.ndarray, x0: np.ndarray) -> np.ndarray:
     return signal.sosfilt_zi(sos)[:, None, :] * x0[None, :, None]
 
 
+def sosfilt_block(sos: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.signal.sosfilt(sos, x, axis=-1, zi=zi)`` for a float block x (channels, n) and its state zi
+    (n_sections, channels, 2): scipy's own kernel on copies of x and zi (the same arithmetic, so the same
+    numbers), without the per-call argument handling of the public function. Other shapes or dtypes
+    take the public function."""
+    if (_sosfilt_kernel is None or x.ndim != 2 or zi.shape != (sos.shape[0], x.shape[0], 2)
+            or x.dtype != np.float64 or zi.dtype != np.float64 or sos.dtype != np.float64
+            or sos.ndim != 2 or sos.shape[1] != 6 or not sos.flags.c_contiguous):
+        return signal.sosfilt(sos, x, axis=-1, zi=zi)
+    y = np.array(x, order="C")  # copies: the kernel filters in place
+    z = np.array(np.moveaxis(zi, 0, 1), order="C")  # (channels, n_sections, 2), as the kernel wants it
+    _sosfilt_kernel(sos, y, z)
+    return y, np.moveaxis(z, 1, 0)
+
+
+def fir_block(taps: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.signal.lfilter(taps, [1.0], x, axis=-1, zi=zi)`` for a block x (channels, n) and its state zi
+    (channels, len(taps) - 1): for an FIR scipy convolves each row (``np.convolve``) and adds zi to the first
+    outputs; this does the same per row without ``apply_along_axis`` and the argument handling."""
+    n, m = x.shape[1], len(taps) - 1
+    full = np.empty((x.shape[0], n + m))
+    for row, values in zip(full, x):
+        row[:] = np.convolve(taps, values)
+    full[:, :m] += zi
+    return full[:, :n], full[:, n:]
+
+
 def envelope_step(dsg: EnvelopeDesign, state: EnvelopeState, block: np.ndarray) -> tuple[np.ndarray, EnvelopeState]:
     """Filter one block of shape (channels, n) (or (n,) for one channel); returns (envelope, new_state)."""
     x = np.asarray(block, dtype=float)
@@ -123,14 +155,14 @@ def envelope_step(dsg: EnvelopeDesign, state: EnvelopeState, block: np.ndarray) 
     y = x2
     zn = None
     if dsg.notch is not None:
-        y, zn = signal.sosfilt(dsg.notch, y, axis=-1, zi=state.notch)
-    y, zb = signal.sosfilt(dsg.bandpass, y, axis=-1, zi=state.bandpass)
+        y, zn = sosfilt_block(dsg.notch, y, state.notch)
+    y, zb = sosfilt_block(dsg.bandpass, y, state.bandpass)
     if dsg.rms_taps is not None:
         # FIR of non-negative taps on squares: never negative, so the square root is safe
-        ms, zr = signal.lfilter(dsg.rms_taps, [1.0], y * y, axis=-1, zi=state.rms)
+        ms, zr = fir_block(dsg.rms_taps, y * y, state.rms)
         y = np.sqrt(ms)
         return (y[0] if one_d else y), EnvelopeState(zb, state.lowpass, zn, zr)
-    y, zl = signal.sosfilt(dsg.lowpass, np.abs(y), axis=-1, zi=state.lowpass)
+    y, zl = sosfilt_block(dsg.lowpass, np.abs(y), state.lowpass)
     return (y[0] if one_d else y), EnvelopeState(zb, zl, zn, None)
 
 

@@ -155,3 +155,28 @@ def test_burst_detection_on_a_synthetic_envelope():
     assert np.allclose(found.onsets, [1.0, 6.0], atol=2 / FS) and np.allclose(found.ends, [2.0, 7.5], atol=2 / FS)
     with pytest.raises(ValueError):
         detect_bursts(env, FS, on_fraction=0.1, off_fraction=0.2)
+
+
+@pytest.mark.parametrize("channels", [1, 2, 8])
+def test_block_filters_equal_scipy(raw, channels):
+    """The per-block band-pass/low-pass and moving-RMS calls of the envelope equal scipy's sosfilt and lfilter
+    (the independent reference) to round-off, state carried over blocks, on the real recording."""
+    from controllers.emg.pipeline import fir_block, sosfilt_block
+
+    x = np.stack([np.roll(raw[:2000], 37 * c) for c in range(channels)])
+    sos = signal.butter(2, [25.0, 450.0], btype="bandpass", fs=1000.0, output="sos")
+    taps = np.full(100, 1.0 / 100)
+    zi = signal.sosfilt_zi(sos)[:, None, :] * x[None, :, 0, None]
+    zr = np.zeros((channels, len(taps) - 1))
+    ref_zi, ref_zr, before = zi.copy(), zr.copy(), x.copy()
+    for start in range(0, x.shape[1], 20):
+        block = x[:, start:start + 20]
+        y, zi = sosfilt_block(sos, block, zi)
+        ref_y, ref_zi = signal.sosfilt(sos, block, axis=-1, zi=ref_zi)
+        np.testing.assert_allclose(y, ref_y, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(zi, ref_zi, rtol=1e-12, atol=1e-12)
+        m, zr = fir_block(taps, block * block, zr)
+        ref_m, ref_zr = signal.lfilter(taps, [1.0], block * block, axis=-1, zi=ref_zr)
+        np.testing.assert_allclose(m, ref_m, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(zr, ref_zr, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(x, before)  # the blocks (views of x) are never filtered in place
