@@ -227,8 +227,8 @@ def step(params: MappingParams, state: MappingState, inputs: MappingInputs,
         raise ValueError("dt must be positive")
     arm = params.arm
     S = params.stiffness_matrix
-    K_h_raw = tuple(float(v) for v in np.asarray(params.K_end0) + S @ np.asarray(inputs.activity_healthy, dtype=float))
-    K_a_raw = tuple(float(v) for v in np.asarray(params.K_end0) + S @ np.asarray(inputs.activity_affected, dtype=float))
+    K_h_raw = tuple((np.asarray(params.K_end0) + S @ np.asarray(inputs.activity_healthy, dtype=float)).tolist())
+    K_a_raw = tuple((np.asarray(params.K_end0) + S @ np.asarray(inputs.activity_affected, dtype=float)).tolist())
     F = (float(inputs.force[0]), float(inputs.force[1]))
     if not state.started:
         # bumpless start: filters at this sample, the reference where the handle is (the gap to X_d closes

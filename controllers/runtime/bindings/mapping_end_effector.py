@@ -87,8 +87,8 @@ class MappingOnEndEffector(ForcedModeField):
         force = (device.interaction[0], device.interaction[1]) if len(device.interaction) >= 2 else (0.0, 0.0)
         inputs = mapping.MappingInputs(q=q, qd=(device.qd[0], device.qd[1]), x_d=x_d, xd_d=xd_d,
                                        xdd_d=self._acceleration(xd_d, dt), force=force,
-                                       activity_healthy=tuple(activation[:4]),
-                                       activity_affected=tuple(activation[4:8]))
+                                       activity_healthy=tuple(activation[:4].tolist()),
+                                       activity_affected=tuple(activation[4:8].tolist()))
         out, state = mapping.step(params, state, inputs, dt)
         arm = params.arm
         x, y = kin.forward(arm, q[0], q[1])
