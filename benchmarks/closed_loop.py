@@ -11,10 +11,20 @@ less than wall time would):
 - ``plain_numpy``: the smallest closed loop written plainly with numpy — a 2-DOF arm (mass matrix solve,
   semi-implicit Euler) under PD control, one 2×2 solve and a few small-array operations per tick, the same
   number of ticks. Its real-time factor is what per-tick Python + numpy overhead alone allows on this machine.
+
+What limits the speed, per case (``where_the_time_goes``, from a separate ``cProfile`` run of
+``profile_s`` simulated seconds; the profiler inflates small calls, so the shares are indicative and the
+real-time factors above come from the unprofiled run): the share of CPU time spent in each part of the
+loop (own time of the functions in it: the simulator and virtual patient, the device node and the bus
+codec, the session loop and supervisor, the control law, the sEMG conditioning, the generated
+``__init__`` of the frozen dataclasses, numpy/scipy, Python's builtins and the rest) and the functions with the largest own time. ``python -m benchmarks.closed_loop
+[seconds]`` prints the JSON.
 """
 
 from __future__ import annotations
 
+import cProfile
+import pstats
 import time
 
 import numpy as np
@@ -63,7 +73,47 @@ def _plain_numpy(ticks: int, dt: float) -> float:
     return time.process_time() - t0
 
 
-def run(seconds: float = 60.0) -> dict:
+PARTS = (  # (part of the loop, path fragments of its source files), first match wins
+    ("simulator_and_patient", ("devices/sim/",)),
+    ("node_and_bus_codec", ("devices/node/", "devices/protocol/", "msgspec")),
+    ("session_loop_and_supervisor", ("controllers/runtime/", "controllers/simulate/")),
+    ("semg_conditioning", ("controllers/emg/",)),
+    ("control_law", ("controllers/",)),
+    ("numpy_scipy", ("numpy", "scipy")),
+)
+
+
+def _part(filename: str, function: str) -> str:
+    if filename == "<string>" and function == "__init__":
+        return "dataclass_init"  # the generated __init__ of the (frozen) dataclasses: state, inputs, outputs
+    for name, fragments in PARTS:
+        if any(f in filename or f in function for f in fragments):
+            return name
+    return "python_builtins" if filename == "~" else "other"
+
+
+def _where_the_time_goes(controller: str, device: str, rate: float, seconds: float, top: int = 8) -> dict:
+    profile = cProfile.Profile()
+    profile.enable()
+    simulate(controller, device, patient="moderate", seconds=seconds, rate_hz=rate)
+    profile.disable()
+    stats = pstats.Stats(profile).stats  # {(file, line, function): (calls, primitive, own s, cumulative s, callers)}
+    total = sum(entry[2] for entry in stats.values()) or 1.0
+    parts: dict[str, float] = {}
+    rows = []
+    for (filename, line, function), (_, _, own, _, _) in stats.items():
+        filename = filename.replace("\\", "/")
+        part = _part(filename, function)
+        parts[part] = parts.get(part, 0.0) + own
+        where = "/".join(filename.split("/")[-2:]) if filename != "~" else "builtin"
+        rows.append((own, f"{where}:{line}({function})"))
+    rows.sort(reverse=True)
+    return {"profile_s": seconds,
+            "share_pct": {k: round(100.0 * v / total, 1) for k, v in sorted(parts.items(), key=lambda kv: -kv[1])},
+            "top_own_time_pct": {name: round(100.0 * own / total, 1) for own, name in rows[:top]}}
+
+
+def run(seconds: float = 60.0, profile_s: float = 3.0) -> dict:
     results: dict = {}
     for controller, device, rate in CASES:
         baseline = _simulator_alone(device, seconds, rate)
@@ -88,4 +138,14 @@ def run(seconds: float = 60.0) -> dict:
             "fault": record.fault or "none",
             "mean_abs_error_rad": [round(v, 4) for v in summary["mean_abs_error"]],
         }
+        if profile_s > 0:
+            results[f"{controller}_on_{device}_{rate:g}hz"]["where_the_time_goes"] = _where_the_time_goes(
+                controller, device, rate, min(profile_s, seconds))
     return results
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    print(json.dumps(run(float(sys.argv[1]) if len(sys.argv) > 1 else 60.0), indent=2))
