@@ -24,7 +24,6 @@ codec, the session loop and supervisor, the control law, the sEMG conditioning, 
 from __future__ import annotations
 
 import cProfile
-import pstats
 import time
 
 import numpy as np
@@ -89,7 +88,7 @@ def _part(filename: str, function: str) -> str:
     for name, fragments in PARTS:
         if any(f in filename or f in function for f in fragments):
             return name
-    return "python_builtins" if filename == "~" else "other"
+    return "python_builtins" if not filename else "other"
 
 
 def _where_the_time_goes(controller: str, device: str, rate: float, seconds: float, top: int = 8) -> dict:
@@ -97,20 +96,27 @@ def _where_the_time_goes(controller: str, device: str, rate: float, seconds: flo
     profile.enable()
     simulate(controller, device, patient="moderate", seconds=seconds, rate_hz=rate)
     profile.disable()
-    stats = pstats.Stats(profile).stats  # {(file, line, function): (calls, primitive, own s, cumulative s, callers)}
-    total = sum(entry[2] for entry in stats.values()) or 1.0
+    # the profiler's own entries, one per code object (pstats merges entries of the same file, line and name,
+    # e.g. every dataclass's generated __init__, into one and keeps only the last)
+    own: dict[tuple[str, int, str], float] = {}
+    for entry in profile.getstats():
+        code = entry.code
+        if isinstance(code, str):  # a builtin
+            key = ("", 0, code)
+        else:
+            key = (code.co_filename.replace("\\", "/"), code.co_firstlineno,
+                   code.co_name if code.co_filename == "<string>" else code.co_qualname)
+        own[key] = own.get(key, 0.0) + entry.inlinetime
+    total = sum(own.values()) or 1.0
     parts: dict[str, float] = {}
-    rows = []
-    for (filename, line, function), (_, _, own, _, _) in stats.items():
-        filename = filename.replace("\\", "/")
+    for (filename, _, function), seconds_own in own.items():
         part = _part(filename, function)
-        parts[part] = parts.get(part, 0.0) + own
-        where = "/".join(filename.split("/")[-2:]) if filename != "~" else "builtin"
-        rows.append((own, f"{where}:{line}({function})"))
-    rows.sort(reverse=True)
+        parts[part] = parts.get(part, 0.0) + seconds_own
+    rows = sorted(((t, f"{'/'.join(f.split('/')[-2:]) or 'builtin'}:{line}({name})") for (f, line, name), t in own.items()),
+                  reverse=True)
     return {"profile_s": seconds,
             "share_pct": {k: round(100.0 * v / total, 1) for k, v in sorted(parts.items(), key=lambda kv: -kv[1])},
-            "top_own_time_pct": {name: round(100.0 * own / total, 1) for own, name in rows[:top]}}
+            "top_own_time_pct": {name: round(100.0 * t / total, 1) for t, name in rows[:top]}}
 
 
 def run(seconds: float = 60.0, profile_s: float = 3.0) -> dict:
