@@ -23,6 +23,7 @@ from backend.sessions.schemas import (
     ModeChange,
     ReplayFrame,
     ReplaySeek,
+    SafetyState,
     SessionCreate,
     SessionFilter,
     SessionList,
@@ -136,6 +137,13 @@ async def estop(session_id: RowId, request: Request, db: DbSession, user: Curren
     """E-stop: anyone signed in may press it; the runtime latches the device's stop before anything else."""
     return await _control(session_id, request, db, user, settings,
                           RuntimeRequest(op="estop", session_id=str(session_id), reason=f"E-stop by {user.username}"))
+
+
+@router.get("/{session_id}/safety", response_model=SafetyState)
+def get_safety(session_id: RowId, request: Request, db: DbSession, _user: CurrentUser) -> SafetyState:
+    """The device's status and the runtime's supervisor counts now (the live page polls it)."""
+    session = _get(db, session_id)
+    return service.safety(bus_of(request), session, timeout=1.0)
 
 
 @router.get("/{session_id}/telemetry", response_model=Telemetry)

@@ -117,3 +117,22 @@ class ReplayFrame(BaseModel):
     duration: float = Field(description="Time of the recording's last sample (s)")
     values: dict[str, float | None] = Field(description="That sample's columns (docs/recording-format.md); "
                                                         "null where not recorded")
+
+
+class SafetyState(BaseModel):
+    """What keeps a running session safe, now: the device's own status (from its state stream), and its
+    runtime's supervisor counts (asked of the runtime; ``runtime_answered`` false when it did not answer)."""
+
+    device_online: bool
+    device_status: str = Field(description="offline, unknown, inactive, active, protective_stop or estop")
+    device_reason: str = Field(description="Why the device is stopped, when it is")
+    runtime_online: bool
+    runtime_answered: bool
+    runtime_state: str = Field(description="The runtime's state for this session (running, paused, …); "
+                                           "empty when it runs another session or did not answer")
+    backend_online: bool | None = Field(description="Whether the runtime sees the backend on the bus")
+    supervision: str
+    rate_limited: int = Field(description="Control ticks whose stiffness or torque the supervisor slew-limited")
+    saturated: int = Field(description="Control ticks whose set-points were held at the device's limits")
+    states_missed: int = Field(description="Device states of this session that never reached the runtime")
+    fault: str

@@ -21,7 +21,7 @@ from backend.db.base import utcnow
 from backend.db.models import Patient, Preset, PresetVersion, TherapySession, User
 from backend.devices.service import get_registered
 from backend.patients.service import get_patient_or_404
-from backend.sessions.schemas import SessionCreate, SessionFilter, SessionPublic
+from backend.sessions.schemas import SafetyState, SessionCreate, SessionFilter, SessionPublic
 from controllers.registry import REGISTRY, ParameterError
 from devices.protocol import RuntimeReply, RuntimeRequest
 
@@ -248,3 +248,26 @@ async def control(db: Session, bridge: BusBridge, user: User, session: TherapySe
     record(db, user, f"session.{request.op}", "session", session.id, before, after)
     db.commit()
     return session
+
+
+def safety(bridge: BusBridge, session: TherapySession, timeout: float) -> SafetyState:
+    """The session's safety state now: its device's status off the bus, its runtime's supervisor counts when
+    the runtime answers within ``timeout`` s and runs this session (blocking: call from a worker thread)."""
+    entry = bridge.devices.get(session.device_id)
+    state = entry.state if entry is not None else None
+    status = bridge.runtime_status(session.device_id, timeout) if entry is not None and entry.runtime_online else None
+    ours = status is not None and status.session_id == str(session.id)
+    return SafetyState(
+        device_online=entry.online if entry is not None else False,
+        device_status=entry.status if entry is not None else "offline",
+        device_reason=state.reason if state is not None else "",
+        runtime_online=entry.runtime_online if entry is not None else False,
+        runtime_answered=status is not None,
+        runtime_state=status.state if ours else "",
+        backend_online=status.backend_online if status is not None else None,
+        supervision=session.supervision,
+        rate_limited=status.rate_limited if ours else 0,
+        saturated=status.saturated if ours else 0,
+        states_missed=status.states_missed if ours else 0,
+        fault=status.fault if ours else "",
+    )

@@ -17,6 +17,7 @@ import type {
   Preset,
   PresetCreate,
   PresetVersion,
+  SafetyState,
   Session,
   SessionCreate,
   SessionEvent,
@@ -488,6 +489,10 @@ export class ApiClient {
   }
   stopSession(id: number): Promise<Session> {
     return this.request("POST", `/sessions/${encodeURIComponent(id)}/stop`);
+  }
+  /** The device's status and the runtime's supervisor counts, now. */
+  getSafety(id: number, signal?: AbortSignal): Promise<SafetyState> {
+    return this.request("GET", `/sessions/${encodeURIComponent(id)}/safety`, { signal });
   }
   /** Pause a running session (the device holds; the session can be resumed). */
   pauseSession(id: number): Promise<Session> {

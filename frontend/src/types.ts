@@ -180,6 +180,22 @@ export interface ControllerInfo {
 export type SessionStatus = "starting" | "running" | "paused" | "stopped" | "faulted" | "interrupted";
 export const LIVE_STATUSES: readonly string[] = ["starting", "running", "paused"];
 
+/** GET /sessions/{id}/safety (backend/sessions/schemas.py SafetyState). */
+export interface SafetyState {
+  device_online: boolean;
+  device_status: string;
+  device_reason: string;
+  runtime_online: boolean;
+  runtime_answered: boolean;
+  runtime_state: string;
+  backend_online: boolean | null;
+  supervision: string;
+  rate_limited: number;
+  saturated: number;
+  states_missed: number;
+  fault: string;
+}
+
 export interface Session {
   id: number;
   patient_id: number;

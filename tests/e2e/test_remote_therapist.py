@@ -74,9 +74,13 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
             wait_for(lambda p=page: p.get_by_test_id("current-mode").get_attribute("data-mode") in LABELS, 15,
                       "the current mode")
             assert page.get_by_test_id("mode-select").input_value() == "auto"
-        # each page draws its own stream: both show a latency next to the connection state
+        # each page draws its own stream: both show a latency next to the connection state, and the safety line
         for page in (at_device, remote):
             wait_for(lambda p=page: p.get_by_test_id("live-latency").is_visible(), 10, "the latency figure")
+            wait_for(lambda p=page: p.get_by_test_id("safety-device").inner_text() == "Device active", 10,
+                     "the device's status on the safety line")
+            assert page.get_by_test_id("safety").get_attribute("data-level") == "ok"
+            assert "ticks at the device's limits" in page.get_by_test_id("safety-details").inner_text()
 
         # the remote therapist forces a mode the law is not in now
         now = remote.get_by_test_id("current-mode").get_attribute("data-mode")

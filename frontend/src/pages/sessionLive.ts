@@ -10,6 +10,7 @@ import { DrawLatency, formatLatency, oldestSampleWallMs, RollingStats } from "..
 import { modeByKey, modeInfo } from "../modes";
 import { withDefaults } from "../params";
 import { formatReadout, isKnownController, paramUnits, sessionLayout, type ReadoutDef, type SessionLayout } from "../layouts";
+import { describeSafety, type SafetyView } from "../safety";
 import { pausableViewer } from "../viewerFrame";
 import { FORCED_MODES, LIVE_STATUSES, type ControllerInfo, type ForcedMode, type LiveMessage, type LiveTelemetry, type Session, type SessionEvent } from "../types";
 import { statusBadge } from "../ui";
@@ -19,6 +20,8 @@ import { liveParamsPanel } from "./sessionLiveParams";
 import { renderReview } from "./sessionReview";
 
 export const LIVE_WINDOW_S = 20;
+/** How often the safety line asks the backend (each ask is a query to the device's runtime). */
+const SAFETY_POLL_MS = 2000;
 /** Batches the live latency figure is taken over (about 10 s at the runtimes' 50 batches a second). */
 const LATENCY_WINDOW = 500;
 
@@ -83,6 +86,11 @@ export async function renderLive(
     isGone: () => ended || ctx.signal.aborted,
   });
   const events = new EventList(true);
+  // the device's status (announced when it changes) and the supervisor's counts, polled
+  const safetyDevice = h("span", { class: "safety-device", testid: "safety-device", role: "status" }, "Device status…");
+  const safetyDetails = h("span", { class: "safety-details muted", testid: "safety-details" });
+  const safetyEl = h("div", { class: "safety safety-unknown", testid: "safety", "data-level": "" },
+    h("span", { class: "label" }, "Safety"), safetyDevice, safetyDetails);
   const role = ctx.app.user?.role;
   const canForce = !role || role === "clinician" || role === "therapist"; // the backend's session runners
   const paramsPanel = liveParamsPanel(session, ctl, ctx, canForce);
@@ -112,6 +120,7 @@ export async function renderLive(
           h("div", { class: "live-buttons" }, pauseBtn, stopBtn, estopBtn),
           stopMsg.el,
         ),
+        safetyEl,
       ),
       h(
         "div",
@@ -341,6 +350,30 @@ export async function renderLive(
   );
   liveCleanups.push(() => conn.stop());
   conn.start();
+
+  const showSafety = (view: SafetyView) => {
+    safetyEl.className = `safety safety-${view.level}`;
+    safetyEl.dataset.level = view.level;
+    if (safetyDevice.textContent !== view.device) safetyDevice.textContent = view.device;
+    safetyDetails.textContent = view.details;
+  };
+  let safetyBusy = false;
+  const pollSafety = () => {
+    if (ended || safetyBusy) return;
+    safetyBusy = true;
+    api
+      .getSafety(session.id, ctx.signal)
+      .then((s) => {
+        if (!ended) showSafety(describeSafety(s));
+      })
+      .catch((e) => {
+        if (!ended && !ctx.signal.aborted) showSafety({ level: "warn", device: "Device status unknown", details: describeError(e) });
+      })
+      .finally(() => (safetyBusy = false));
+  };
+  pollSafety();
+  const safetyTimer = window.setInterval(pollSafety, SAFETY_POLL_MS);
+  liveCleanups.push(() => window.clearInterval(safetyTimer));
 
   const tick = window.setInterval(() => {
     elapsedEl.textContent = formatDuration(sessionDurationSeconds(session.started_at ?? session.created_at, null));

@@ -205,7 +205,16 @@ def test_a_therapist_steers_the_running_session(stack: Stack):
         changed = client.patch(f"{base}/params", json={"R_a": 6.0})
         assert changed.status_code == 200 and changed.json()["params"]["R_a"] == 6.0
 
+        safety = client.get(f"{base}/safety").json()
+        assert {k: safety[k] for k in ("device_online", "device_status", "runtime_online", "runtime_answered",
+                                       "runtime_state", "backend_online", "supervision", "fault")} == {
+            "device_online": True, "device_status": "active", "runtime_online": True, "runtime_answered": True,
+            "runtime_state": "running", "backend_online": True, "supervision": "remote", "fault": ""}, safety
+        # the forced stiffness ramp (200 N·m/rad/s) is the law's own: the supervisor's slew limit is not needed
+        assert safety["rate_limited"] >= 0 and safety["saturated"] >= 0 and safety["states_missed"] >= 0
+
         assert client.post(f"{base}/pause").json()["status"] == "paused"
+        assert client.get(f"{base}/safety").json()["runtime_state"] == "paused"
         assert client.post(f"{base}/resume").json()["status"] == "running"
 
         stopped = client.post(f"{base}/estop")
@@ -213,6 +222,7 @@ def test_a_therapist_steers_the_running_session(stack: Stack):
         _wait(lambda: next(d for d in client.get("/api/v1/devices").json()
                            if d["device_id"] == "pvsed-1")["status"] == "estop", 5, "the device's E-stop")
         assert client.post(f"{base}/pause").status_code == 409
+        assert client.get(f"{base}/safety").json()["device_status"] == "estop"
         kinds = _wait(lambda: (k := [e["kind"] for e in client.get(f"{base}/events").json()])[-1:] == ["faulted"]
                       and k, 5, "the recorded end of the session")
         for kind in ("forced_mode", "params_changed", "paused", "resumed", "estop", "faulted"):

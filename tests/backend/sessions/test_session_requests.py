@@ -10,7 +10,7 @@ def test_session_ids_past_what_the_database_holds_are_422(app_client: TestClient
     therapist = auth_headers(app_client, "therapist")
     assert app_client.get("/api/v1/sessions/2147483647", headers=therapist).status_code == 404
     for method, tail in [("get", ""), ("get", "/events"), ("get", "/summary"), ("get", "/telemetry"),
-                         ("get", "/export.csv"), ("get", "/viewer"), ("post", "/stop"), ("post", "/pause"),
+                         ("get", "/export.csv"), ("get", "/viewer"), ("get", "/safety"), ("post", "/stop"), ("post", "/pause"),
                          ("post", "/estop")]:
         r = app_client.request(method, f"/api/v1/sessions/2147483648{tail}", headers=therapist)
         assert (r.status_code, r.json()["detail"]) == (422, "session_id: Input should be less than or equal to "
