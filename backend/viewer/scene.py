@@ -35,8 +35,9 @@ from backend.viewer.geometry import (
 )
 from devices.protocol.columns import mode_name
 
-UPPER_ARM_M = 0.30
-FOREARM_M = 0.30
+UPPER_ARM_M = 0.30  # drawn when the patient's height is not known
+FOREARM_M = 0.30  # the exoskeleton's link; the patient's forearm when its length is not known
+UPPER_ARM_PER_HEIGHT = 0.186  # shoulder–elbow over body height (Winter, Biomechanics and Motor Control of Human Movement)
 GHOST_COLOUR = (140, 180, 255)
 REFERENCE_COLOUR = (60, 110, 230)
 TRAIL_COLOUR = (70, 70, 80)
@@ -57,23 +58,28 @@ def forearm_pose(theta: float, length: float = FOREARM_M, offset_y: float = 0.0)
 
 
 class ElbowScene:
-    """The 1-DOF elbow exoskeleton (pvsed)."""
+    """The 1-DOF elbow exoskeleton (pvsed). ``forearm_m`` (elbow to fingertip) and ``height_m``, the patient's
+    (m), size the arms: the upper arm ``UPPER_ARM_PER_HEIGHT`` of the height; None draws the defaults."""
 
-    def __init__(self, scene: viser.SceneApi, title: str):
+    def __init__(self, scene: viser.SceneApi, title: str, forearm_m: float | None = None,
+                 height_m: float | None = None):
         self.scene = scene
+        self.forearm_m = forearm_m if forearm_m and math.isfinite(forearm_m) and forearm_m > 0 else FOREARM_M
+        upper_m = UPPER_ARM_PER_HEIGHT * height_m if height_m and math.isfinite(height_m) and height_m > 0 \
+            else UPPER_ARM_M
         scene.set_up_direction("+z")
-        scene.add_cylinder("/arm/upper", radius=0.035, height=UPPER_ARM_M, color=(200, 170, 150),
-                           position=(0.0, 0.0, UPPER_ARM_M / 2))
-        wxyz, position = forearm_pose(0.0)
-        self.ghost = scene.add_cylinder("/arm/healthy_ghost", radius=0.03, height=FOREARM_M, color=GHOST_COLOUR,
+        scene.add_cylinder("/arm/upper", radius=0.035, height=upper_m, color=(200, 170, 150),
+                           position=(0.0, 0.0, upper_m / 2))
+        wxyz, position = forearm_pose(0.0, self.forearm_m)
+        self.ghost = scene.add_cylinder("/arm/healthy_ghost", radius=0.03, height=self.forearm_m, color=GHOST_COLOUR,
                                         opacity=0.35, wxyz=wxyz, position=position)
-        self.forearm = scene.add_cylinder("/arm/affected_forearm", radius=0.03, height=FOREARM_M,
+        self.forearm = scene.add_cylinder("/arm/affected_forearm", radius=0.03, height=self.forearm_m,
                                           color=(220, 180, 160), wxyz=wxyz, position=position)
         wxyz, position = forearm_pose(0.0, offset_y=-0.05)
         self.link = scene.add_box("/arm/exoskeleton_link", dimensions=(0.02, 0.02, FOREARM_M),
                                   color=MODE_COLOURS[""], wxyz=wxyz, position=position)
         self.joint = scene.add_icosphere("/arm/elbow_joint", radius=0.045, color=(160, 160, 160))
-        self.label = scene.add_label("/arm/mode_label", text=title, position=(0.0, 0.0, UPPER_ARM_M + 0.08))
+        self.label = scene.add_label("/arm/mode_label", text=title, position=(0.0, 0.0, upper_m + 0.08))
         self.mode: str | None = None
 
     def show(self, sample: Mapping[str, float]) -> None:
@@ -82,9 +88,9 @@ class ElbowScene:
         if not math.isfinite(stiffness):
             stiffness = sample.get("stiffness_0", math.nan)
         if math.isfinite(theta_ref):
-            self.ghost.wxyz, self.ghost.position = forearm_pose(theta_ref)
+            self.ghost.wxyz, self.ghost.position = forearm_pose(theta_ref, self.forearm_m)
         if math.isfinite(theta):
-            self.forearm.wxyz, self.forearm.position = forearm_pose(theta)
+            self.forearm.wxyz, self.forearm.position = forearm_pose(theta, self.forearm_m)
             self.link.wxyz, self.link.position = forearm_pose(theta, offset_y=-0.05)
         if math.isfinite(stiffness):
             share = PVSED_STIFFNESS.share((stiffness,))

@@ -66,6 +66,8 @@ class SessionFacts:
     params: dict[str, Any]
     status: str
     version: tuple[int, int]  # (last seq, sample count): a recording that grew is read again
+    forearm_m: float | None = None  # the patient's forearm-and-hand length, m
+    height_m: float | None = None  # the patient's height, m
 
 
 @dataclass
@@ -123,7 +125,7 @@ class ViewerService:
             if row is None:
                 return None
             return SessionFacts(row.controller, row.device_id, dict(row.params or {}), row.status,
-                                (row.last_seq, row.sample_count))
+                                (row.last_seq, row.sample_count), row.patient.forearm_length_m, row.patient.height_m)
 
     def _model_of(self, device_id: str) -> Mapping[str, Any] | None:
         if self._device_model is None:
@@ -157,7 +159,8 @@ class ViewerService:
             scene: ElbowScene | PlanarArmScene = PlanarArmScene(client.scene, arm, scale, title)
             camera = CAMERAS[arm.plane]
         else:
-            scene, camera = ElbowScene(client.scene, title), CAMERAS["elbow"]
+            forearm_m, height_m = (facts.forearm_m, facts.height_m) if facts is not None else (None, None)
+            scene, camera = ElbowScene(client.scene, title, forearm_m, height_m), CAMERAS["elbow"]
         client.camera.position, client.camera.look_at = camera
         client.gui.main_panel.minimize()  # the arm is the point; viser's own panel stays one click away
         viewer = Viewer(client.client_id, session_id, key, user, scene)

@@ -311,3 +311,25 @@ def test_the_elbow_replays_too(service, sessions):
     w, _, y, _ = forearm.wxyz  # about +y by π − θ
     assert math.pi - 2 * math.atan2(y, w) == pytest.approx(sample["q_0"], abs=1e-9)
     assert client.scene.nodes["/arm/mode_label"].text.replace(" ", "_") in MODE_CODES
+
+
+def test_the_elbow_is_drawn_to_the_patients_measures(service, sessions):
+    """Forearm and hand as long as the record's forearm length, the upper arm 0.186 of the height (Winter's
+    segment proportions); the forearm's far end is that far from the elbow at any angle."""
+    from backend.db.models import Patient
+
+    s = new_session(sessions, "tpi", "pvsed-1", "running")
+    with sessions() as db:
+        patient = db.get(Patient, db.get(TherapySession, s).patient_id)
+        forearm_m, height_m = patient.forearm_length_m, patient.height_m
+    client = connect(service, 10, s)
+    nodes = client.scene.nodes
+    assert nodes["/arm/affected_forearm"].height == nodes["/arm/healthy_ghost"].height == forearm_m
+    assert nodes["/arm/upper"].height == pytest.approx(0.186 * height_m)
+    assert nodes["/arm/upper"].position[2] == pytest.approx(0.186 * height_m / 2)
+    theta = 1.2
+    viewer = next(iter(service._viewers.values()))
+    viewer.scene.show({"q_ref_0": theta, "q_0": theta, "mode": 0.0})
+    centre = np.asarray(nodes["/arm/affected_forearm"].position)
+    assert np.linalg.norm(centre) == pytest.approx(forearm_m / 2)  # the cylinder's centre, half-way along it
+    assert centre[0] > 0  # flexion towards +X
