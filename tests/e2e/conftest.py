@@ -12,7 +12,7 @@ from benchmarks.stack import ROOT, Stack, start_stack
 
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")  # gone before the fault and validation tests run
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     if not (ROOT / "frontend" / "dist" / "index.html").exists():
         pytest.fail("the dashboard is not built: run `make frontend` (make test builds it)", pytrace=False)
@@ -24,7 +24,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
         assert running.stop() == 0, running.log()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")  # gone before the fault and validation tests run
 def browser() -> Iterator:
     if not Path(CHROMIUM).exists():
         pytest.fail("Chromium is missing: `apt-get install chromium` (Debian's package; .ci/run installs it)",

@@ -1,6 +1,9 @@
 """The 3D view of the 2-DOF robots in the browser: two live sessions at once, each viewer drawing its own
 session's arm; then the review page's replay slider moving the recorded arm.
 
+Two viewers draw WebGL in software at once (headless Chromium has no GPU here): the first browser tests to
+run (the file's name sorts first), before the dashboard's own platform starts, and in small frames.
+
 The scene is read from the viser client in the iframe: ``window.__viserMutable.nodeRefFromName[name]`` is the
 three.js object of a scene node (its position as rendered) and ``window.__viserSceneTree.getState()[name]``
 the node's last message (a label's text). Screenshots of the 3D views are saved in the test's tmp_path.
@@ -133,9 +136,6 @@ def _xfail_if_starved(stack: Stack, ids: dict[str, int]) -> None:
                              f"ran on this machine: {s['fault_reason']}")
 
 
-@pytest.mark.xfail(strict=False, reason="two software-WebGL viewers at once starve these 2-core machines inside the "
-                                        "full suite (canvas not drawn in 30 s, or the device's watchdog ends a "
-                                        "session); it passes run alone: pytest tests/e2e/test_viewer3d.py")
 def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, sessions, browser, tmp_path: Path):
     pages = {}
     try:
@@ -144,6 +144,8 @@ def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, s
             page = context.new_page()
             sign_in(stack_2dof, page)
             page.goto(f"{stack_2dof.url}/sessions/{sessions[controller]}")
+            # software WebGL costs per pixel: half the frame's usual height shows the same scene
+            page.add_style_tag(content=".viewer-frame { height: 300px !important; }")
             pages[controller] = page
         for page in pages.values():
             viewer_of(page)
@@ -173,8 +175,8 @@ def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, s
         time.sleep(1.0)
         for controller, page in pages.items():
             _, kind = CASES[controller]
+            # the frame only: a full page with a software-WebGL frame takes a further ~6 s to capture
             page.get_by_test_id("viewer-frame").screenshot(path=str(tmp_path / f"live-{kind}.png"), timeout=SHOT_MS)
-            page.screenshot(path=str(tmp_path / f"live-{kind}-page.png"), full_page=True, timeout=SHOT_MS)
     except Exception:
         for controller, page in pages.items():
             with contextlib.suppress(Exception):  # the failure itself is the one to report
