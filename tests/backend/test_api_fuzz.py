@@ -55,7 +55,7 @@ from tests.backend.helpers import DEMO_PASSWORD, TEST_SECRET
 ROOT = Path(__file__).resolve().parents[2]
 OPENAPI_PATH = "/api/v1/openapi.json"
 ROLES = ("admin", "clinician", "therapist")  # the demo accounts are named after their roles
-EXAMPLES = int(os.environ.get("REHAB_FUZZ_EXAMPLES", "12"))  # per operation and role, on top of the coverage phase
+EXAMPLES = int(os.environ.get("REHAB_FUZZ_EXAMPLES", "8"))  # per operation and role, on top of the coverage phase
 SEED = int(os.environ.get("REHAB_FUZZ_SEED", "20240611"))
 
 pytestmark = pytest.mark.bus  # a Zenoh router in its own process

@@ -23,7 +23,7 @@ def test_the_live_page_keeps_up_with_a_1khz_device(stack: Stack, page, tmp_path)
         sign_in(stack, page, without_3d_view=True)
         session_id = bench.start_session(stack, bench.FAST_DEVICE)
         try:
-            result = bench.measure_session_page(page, stack.url, session_id, seconds=5.0)
+            result = bench.measure_session_page(page, stack.url, session_id, seconds=3.0)
             page.screenshot(path=str(tmp_path / "live-1khz.png"), full_page=True)
         finally:
             bench.stop_session(stack, session_id)

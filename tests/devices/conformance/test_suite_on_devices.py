@@ -18,7 +18,9 @@ from tests.devices.conformance.processes import ENV, REPO, free_port
 
 pytestmark = pytest.mark.bus
 
-PATIENTS = ("healthy", "mild", "moderate", "severe", "flaccid")
+# the protocol does not depend on the virtual patient; its two extremes (the strongest and the limpest arm
+# against the device) stand for the rest, each a five-second suite run
+PATIENTS = ("healthy", "flaccid")
 
 
 @dataclass(frozen=True)
