@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-from benchmarks.stack import ROOT
+from benchmarks.stack import ROOT, Stack, start_stack
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -25,3 +28,23 @@ def unavailable() -> str | None:
     if not (ROOT / "frontend" / "dist" / "index.html").exists():
         return "the dashboard is not built (make frontend)"
     return None
+
+
+@contextmanager
+def platform_and_browser() -> Iterator[tuple[Stack, object, Path]]:
+    """The launcher's whole platform on free ports (its devices ready) and a headless Chromium, both stopped on
+    exit: (stack, Playwright ``Browser``, a scratch folder removed with them). Check ``unavailable()`` first."""
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as tmp:
+        stack = start_stack(Path(tmp) / "stack")
+        try:
+            stack.wait_devices_ready()
+            with sync_playwright() as playwright:
+                browser = launch(playwright)
+                try:
+                    yield stack, browser, Path(tmp)
+                finally:
+                    browser.close()
+        finally:
+            stack.stop()

@@ -11,13 +11,11 @@ same measurement with fewer loads and writes it as a JSON artifact.
 from __future__ import annotations
 
 import statistics
-import tempfile
 import time
-from pathlib import Path
 
-from benchmarks.browser import VIEWPORT, launch, unavailable
+from benchmarks.browser import VIEWPORT, platform_and_browser, unavailable
 from benchmarks.live_dashboard import start_session, stop_session
-from benchmarks.stack import DEMO_PASSWORD, Stack, start_stack
+from benchmarks.stack import DEMO_PASSWORD, Stack
 
 GOAL_MS = 1000.0
 
@@ -91,20 +89,7 @@ def pages_of(session_id: int) -> dict[str, str]:
 
 
 def run(repeats: int = 5) -> dict:
-    from playwright.sync_api import sync_playwright
-
     if reason := unavailable():
         return {"skipped": reason}
-    with tempfile.TemporaryDirectory() as tmp:
-        stack = start_stack(Path(tmp) / "stack")
-        try:
-            stack.wait_devices_ready()
-            session_id = ended_session(stack)
-            with sync_playwright() as playwright:
-                browser = launch(playwright)
-                try:
-                    return measure(browser, stack, pages_of(session_id), repeats)
-                finally:
-                    browser.close()
-        finally:
-            stack.stop()
+    with platform_and_browser() as (stack, browser, _):
+        return measure(browser, stack, pages_of(ended_session(stack)), repeats)

@@ -37,14 +37,13 @@ import re
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from benchmarks.browser import VIEWPORT, launch, unavailable
-from benchmarks.stack import DEMO_PASSWORD, ROOT, Stack, start_stack
+from benchmarks.browser import VIEWPORT, platform_and_browser, unavailable
+from benchmarks.stack import DEMO_PASSWORD, ROOT, Stack
 from devices.node import realtime
 
 FAST_DEVICE = "pvsed-1khz"
@@ -242,32 +241,19 @@ def _with_3d_view(browser, base_url: str, session_id: int, seconds: float) -> di
 
 
 def run(seconds: float = 10.0) -> dict:
-    from playwright.sync_api import sync_playwright
-
     if reason := unavailable():
         return {"skipped": reason}
-    with tempfile.TemporaryDirectory() as tmp:
-        stack = start_stack(Path(tmp) / "stack")
-        try:
-            stack.wait_devices_ready()
-            with fast_device(stack.zenoh_endpoint, Path(tmp) / "fast") as procs:
-                wait_online(stack, FAST_DEVICE, procs)
-                with sync_playwright() as playwright:
-                    browser = launch(playwright)
-                    try:
-                        context = browser.new_context(viewport=VIEWPORT)
-                        page = context.new_page()
-                        sign_in(page, stack.url)
-                        session_id = start_session(stack, FAST_DEVICE)
-                        try:
-                            result = measure_session_page(page, stack.url, session_id, seconds)
-                            context.close()
-                            result["window_20s_with_3d_view"] = _with_3d_view(browser, stack.url, session_id,
-                                                                              seconds)
-                            return result
-                        finally:
-                            stop_session(stack, session_id)
-                    finally:
-                        browser.close()
-        finally:
-            stack.stop()
+    with platform_and_browser() as (stack, browser, tmp):
+        with fast_device(stack.zenoh_endpoint, tmp / "fast") as procs:
+            wait_online(stack, FAST_DEVICE, procs)
+            context = browser.new_context(viewport=VIEWPORT)
+            page = context.new_page()
+            sign_in(page, stack.url)
+            session_id = start_session(stack, FAST_DEVICE)
+            try:
+                result = measure_session_page(page, stack.url, session_id, seconds)
+                context.close()
+                result["window_20s_with_3d_view"] = _with_3d_view(browser, stack.url, session_id, seconds)
+                return result
+            finally:
+                stop_session(stack, session_id)
