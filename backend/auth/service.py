@@ -20,6 +20,7 @@ INVALID_TOKEN = "Invalid or expired token; sign in again"
 NOT_AUTHENTICATED = "Not authenticated"
 ACCOUNT_DISABLED = "This account is disabled; ask an administrator"
 SIGNED_OUT = "This token was signed out; sign in again"
+PASSWORD_CHANGED = "The password of this account was changed since this sign-in; sign in again with the new one"
 
 
 class AuthError(Exception):
@@ -149,4 +150,14 @@ def user_from_token(db: Session, token: str | None, *, secret_key: str | None = 
         raise InvalidToken()
     if not user.is_active:
         raise AccountDisabled()
+    if user.tokens_valid_after is not None and _issued_at(claims) < user.tokens_valid_after:
+        raise InvalidToken(PASSWORD_CHANGED)
     return user
+
+
+def _issued_at(claims: dict) -> datetime:
+    """The token's ``iat`` as a UTC datetime; a token without one counts as issued at the epoch."""
+    try:
+        return datetime.fromtimestamp(int(claims.get("iat", 0)), UTC)
+    except (TypeError, ValueError, OverflowError):
+        return datetime.fromtimestamp(0, UTC)

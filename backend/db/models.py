@@ -49,6 +49,8 @@ class User(Base):
     # consecutive failed sign-ins; at settings.login_max_failures the account is locked until locked_until
     failed_logins: Mapped[int] = mapped_column(default=0, server_default="0")
     locked_until: Mapped[datetime | None]
+    # tokens issued before this (whole seconds) are refused: set when the password changes
+    tokens_valid_after: Mapped[datetime | None]
 
     def __repr__(self) -> str:
         return f"User(id={self.id!r}, username={self.username!r}, role={self.role!r})"

@@ -8,6 +8,7 @@ from sqlalchemy.orm import Session
 from backend.audit import changes, record
 from backend.auth.security import hash_password
 from backend.db import ROLES, User
+from backend.db.base import utcnow
 
 
 class UsernameTaken(ValueError):
@@ -82,6 +83,8 @@ def update_user(
     old, new = changes(before, _snapshot(user))
     if password is not None:
         user.password_hash = hash_password(password)
+        # signs the account out everywhere; a token issued later in this same second stays valid (iat is whole s)
+        user.tokens_valid_after = utcnow().replace(microsecond=0)
         old["password"], new["password"] = "(unchanged)", "(changed)"
     if new:
         record(db, by, "user.update", "user", user.id, old, new)

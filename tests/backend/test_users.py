@@ -81,3 +81,25 @@ def test_a_name_with_a_nul_character_is_422(app_client: TestClient, auth_headers
     r = app_client.patch(f"/api/v1/users/{demo_clinic.users['therapist']}", json={"full_name": "a\x00b"},
                          headers=admin)
     assert (r.status_code, r.json()["detail"]) == (422, "full_name: must not contain the NUL character (\\u0000)")
+
+
+def test_a_new_password_signs_the_account_out_everywhere(app_client: TestClient, auth_headers, demo_clinic) -> None:
+    from datetime import UTC, datetime, timedelta
+
+    from backend.auth.security import create_access_token
+    from tests.backend.helpers import TEST_SECRET
+
+    tid = demo_clinic.users["therapist"]
+    earlier = datetime.now(UTC) - timedelta(seconds=5)  # a sign-in a few seconds ago (iat is whole seconds)
+    old = {"Authorization": f"Bearer {create_access_token(tid, TEST_SECRET, 30, now=earlier)}"}
+    assert app_client.get("/api/v1/auth/me", headers=old).status_code == 200
+    admin = auth_headers(app_client, "admin")
+    assert app_client.patch(f"/api/v1/users/{tid}", json={"full_name": "Tomas B."}, headers=admin).status_code == 200
+    assert app_client.get("/api/v1/auth/me", headers=old).status_code == 200  # other changes keep the sign-in
+    assert app_client.patch(f"/api/v1/users/{tid}", json={"password": "a-new-password"}, headers=admin).status_code == 200
+    r = app_client.get("/api/v1/auth/me", headers=old)
+    assert (r.status_code, r.json()) == (401, {"detail": "The password of this account was changed since this "
+                                                         "sign-in; sign in again with the new one"})
+    assert app_client.get("/api/v1/sessions", headers=old).status_code == 401
+    fresh = auth_headers(app_client, "therapist", "a-new-password")
+    assert app_client.get("/api/v1/auth/me", headers=fresh).status_code == 200
