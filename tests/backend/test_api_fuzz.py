@@ -157,10 +157,12 @@ def server(request: pytest.FixtureRequest, zenoh_router: str,
 @pytest.fixture(params=ROLES)
 def role(request: pytest.FixtureRequest, server: Server) -> str:
     """A role to call as. Its account is made active with its own role again first: an earlier operation's
-    requests (the admin's ``PATCH /users/{id}``) may have disabled it or changed its role."""
+    requests (the admin's ``PATCH /users/{id}``) may have disabled it, changed its role or set a new password
+    (which signs out the tokens issued before it)."""
     with server.engine.begin() as conn:
         for name in ROLES:
-            conn.execute(update(User).where(User.username == name).values(role=name, is_active=True))
+            conn.execute(update(User).where(User.username == name).values(role=name, is_active=True,
+                                                                           tokens_valid_after=None))
     return request.param
 
 
