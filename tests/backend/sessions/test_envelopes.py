@@ -306,3 +306,21 @@ def test_a_session_without_chunks_and_envelopes_computed_of_partial_chunks(db_se
     envelope = envelope_of(t, np.array([[np.nan], [3.0]], np.float32), k=SUB_BUCKETS)
     assert envelope.t_first.tolist() == [0.0] and envelope.t_last.tolist() == [0.0]
     assert np.isnan(envelope.low[0, 0]) and envelope.high[1, 0] == 3.0 and envelope.min_first.all()
+
+
+def test_the_backfill_gives_old_chunks_the_envelopes_the_recorder_would_have_written(recorded) -> None:
+    from backend.recorder.backfill import backfill, count_missing
+
+    db, pk, _, _ = recorded
+    written = dict(db.execute(select(TelemetryEnvelope.chunk_id, TelemetryEnvelope.data)).all())
+    gone = sorted(written)[::3]
+    db.execute(delete(TelemetryEnvelope).where(TelemetryEnvelope.chunk_id.in_(gone)))
+    db.commit()
+    assert count_missing(db) == len(gone)
+    calls: list[tuple[int, int]] = []
+    added = backfill(create_session_factory(db.get_bind()), lambda done, total: calls.append((done, total)), batch=7)
+    assert added == len(gone) and calls[-1] == (len(gone), len(gone))
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls) and len(calls) == math.ceil(len(gone) / 7)
+    db.expire_all()
+    assert dict(db.execute(select(TelemetryEnvelope.chunk_id, TelemetryEnvelope.data)).all()) == written
+    assert count_missing(db) == 0 and backfill(create_session_factory(db.get_bind())) == 0  # again: nothing to do
