@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import time
-
 from benchmarks.stack import DEMO_PASSWORD, Stack
+from tests.polling import wait_for
+
+__all__ = ["choose_patient_and_device", "sign_in", "wait_for"]
 
 
 def sign_in(stack: Stack, page, username: str = "therapist", without_3d_view: bool = False) -> None:
@@ -19,12 +20,10 @@ def sign_in(stack: Stack, page, username: str = "therapist", without_3d_view: bo
     page.wait_for_url("**/patients", timeout=10_000)
 
 
-def wait_for(predicate, timeout: float, what: str):
-    """The first true value of ``predicate()``, polled every 0.1 s; AssertionError naming ``what`` after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+def choose_patient_and_device(page, device_id: str, what: str) -> None:
+    """On the new-session page: the first patient, then ``device_id`` once the list shows it (``what``: the
+    device in words, for the timeout's message)."""
+    page.get_by_test_id("new-session-patient").select_option(index=1)
+    device = page.get_by_test_id("new-session-device")
+    wait_for(lambda: device_id in device.inner_text(), 10, f"{what} in the device list")
+    device.select_option(device_id)

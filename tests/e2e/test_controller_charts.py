@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.stack import Stack, start_stack
-from tests.e2e.helpers import sign_in, wait_for
+from tests.e2e.helpers import choose_patient_and_device, sign_in, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -94,10 +94,7 @@ def test_the_new_session_form_sets_a_per_axis_pair(stack_2dof: Stack, page, tmp_
             if r.method == "POST" and r.url.endswith("/api/v1/sessions") else None)
     sign_in(stack_2dof, page, without_3d_view=True)
     page.goto(f"{stack_2dof.url}/sessions/new")
-    page.get_by_test_id("new-session-patient").select_option(index=1)
-    device = page.get_by_test_id("new-session-device")
-    wait_for(lambda: "cable-arm-1" in device.inner_text(), 10, "the cable arm in the device list")
-    device.select_option("cable-arm-1")
+    choose_patient_and_device(page, "cable-arm-1", "the cable arm")
 
     controller = page.get_by_test_id("new-session-controller")
     offered = controller.locator("option").evaluate_all("options => options.map(o => o.value)")

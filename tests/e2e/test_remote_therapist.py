@@ -11,7 +11,7 @@ import time
 import pytest
 
 from benchmarks.stack import DEMO_PASSWORD, Stack
-from tests.e2e.helpers import sign_in, wait_for
+from tests.e2e.helpers import choose_patient_and_device, sign_in, wait_for
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(300)]  # two browser pages on a shared machine
 
@@ -57,10 +57,7 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
         # the therapist starts a session from the new-session page
         sign_in(stack, at_device, without_3d_view=True)
         at_device.goto(f"{stack.url}/sessions/new")
-        at_device.get_by_test_id("new-session-patient").select_option(index=1)
-        device = at_device.get_by_test_id("new-session-device")
-        wait_for(lambda: "pvsed-1" in device.inner_text(), 10, "the simulator in the device list")
-        device.select_option("pvsed-1")
+        choose_patient_and_device(at_device, "pvsed-1", "the simulator")
         at_device.get_by_test_id("start-session").click()
         at_device.wait_for_url(re.compile(r"/sessions/\d+$"), timeout=10_000)
         session_url = at_device.url

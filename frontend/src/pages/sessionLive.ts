@@ -413,7 +413,6 @@ export async function renderLive(
     statusEl.className = `badge badge-${status.replace(/[^a-z0-9_-]/gi, "")}`;
     statusEl.dataset.status = status;
     if (!pauseRequest) pauseBtn.textContent = status === "paused" ? "Resume" : "Pause";
-    if (!LIVE_STATUSES.includes(status)) paramsPanel.close();
   }
   setStatus(session.status);
 

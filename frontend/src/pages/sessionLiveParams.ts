@@ -15,8 +15,6 @@ export interface LiveParamsPanel {
   el: HTMLElement;
   /** A live event: a `params_changed` one updates the values the form compares with. */
   event(e: SessionEvent): void;
-  /** The session has left running/paused: nothing more can be applied. */
-  close(): void;
 }
 
 export function liveParamsPanel(session: Session, ctl: ControllerInfo | null, ctx: PageContext, mayChange: boolean): LiveParamsPanel {
@@ -121,10 +119,6 @@ export function liveParamsPanel(session: Session, ctl: ControllerInfo | null, ct
       if (sending) return; // this browser's own change: its answer refills the form
       if (edited) msg.info("Another user changed parameters meanwhile (see the events): “Back to the running values” shows them.");
       else fillCurrent();
-    },
-    close() {
-      apply.disabled = true;
-      (form.querySelector("fieldset") as HTMLFieldSetElement).disabled = true;
     },
   };
 }

@@ -19,6 +19,7 @@ from websockets.sync.client import connect
 from devices.adapters.replay.files import load_csv
 from devices.protocol import recording
 from tests.backend.conftest import BACKENDS
+from tests.polling import wait_for
 from benchmarks.stack import Stack, start_stack
 
 pytestmark = pytest.mark.bus
@@ -44,14 +45,6 @@ def _patient_id(client) -> int:
     return client.get("/api/v1/patients").json()["items"][0]["id"]
 
 
-def _wait(predicate, timeout: float, what: str):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
@@ -86,7 +79,7 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         assert stopped.status_code == 200, stopped.text
         assert stopped.json()["status"] == "stopped"
         # the recorder stores the stop event after the session's last batches: once it is in, all of them are
-        kinds = _wait(lambda: (k := [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events")
+        kinds = wait_for(lambda: (k := [e["kind"] for e in client.get(f"/api/v1/sessions/{session['id']}/events")
                                      .json()])[-1:] == ["stopped"] and k, 10, "the recorded stop")
         assert kinds[0] == "started"
         recorded = client.get(f"/api/v1/sessions/{session['id']}").json()
@@ -111,7 +104,7 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         replayable = load_csv(saved)  # the replay adapter plays it back as a live device
         assert replayable.dof == 1 and len(replayable.t) == recorded["sample_count"]
         # the summary, computed at the stop from the recording
-        summary = _wait(lambda: (r := client.get(f"/api/v1/sessions/{session['id']}/summary")).status_code == 200
+        summary = wait_for(lambda: (r := client.get(f"/api/v1/sessions/{session['id']}/summary")).status_code == 200
                         and r.json(), 10, "the summary")
         assert summary["duration_s"] == pytest.approx(recorded["sample_count"] / 500.0, rel=0.02)
         assert 0 < summary["mean_abs_error"][0] < 0.5 and 16.9 <= summary["mean_stiffness"][0] <= 119.5
@@ -159,19 +152,19 @@ def test_killing_the_runtime_leaves_the_device_in_protective_stop_and_the_data_i
                                                          "controller": "tpi", "params": {}})
         assert response.status_code == 201, response.text
         session_id = response.json()["id"]
-        _wait(lambda: client.get(f"/api/v1/sessions/{session_id}").json()["sample_count"] > 500, 10, "recording")
+        wait_for(lambda: client.get(f"/api/v1/sessions/{session_id}").json()["sample_count"] > 500, 10, "recording")
         os.kill(stack.pid("runtime-pvsed-1"), signal.SIGKILL)
-        device = _wait(lambda: next((d for d in client.get("/api/v1/devices").json()
+        device = wait_for(lambda: next((d for d in client.get("/api/v1/devices").json()
                                      if d["device_id"] == "pvsed-1" and d["status"] == "protective_stop"), None),
                        5, "the protective stop")
         assert device["online"]
-        session = _wait(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "interrupted"
+        session = wait_for(lambda: (s := client.get(f"/api/v1/sessions/{session_id}").json())["status"] == "interrupted"
                         and s, 5, "the session to be marked interrupted")
         assert "protective stop" in session["fault_reason"]
         telemetry = client.get(f"/api/v1/sessions/{session_id}/telemetry", params={"max_points": 200_000}).json()
         assert len(telemetry["t"]) == session["sample_count"] > 500
         # the launcher restarts the runtime; it comes up idle and the device needs an explicit reset
-        _wait(lambda: all(d["runtime_online"] for d in client.get("/api/v1/devices").json()
+        wait_for(lambda: all(d["runtime_online"] for d in client.get("/api/v1/devices").json()
                           if d["device_id"] in stack.devices), 15, "the restart")
         refused = client.post("/api/v1/sessions", json={"patient_id": session["patient_id"], "device_id": "pvsed-1",
                                                         "controller": "tpi", "params": {}})
@@ -190,7 +183,7 @@ def test_a_therapist_steers_the_running_session(stack: Stack):
         assert response.status_code == 201, response.text
         sid = response.json()["id"]
         base = f"/api/v1/sessions/{sid}"
-        _wait(lambda: client.get(base).json()["sample_count"] > 200, 10, "recording")
+        wait_for(lambda: client.get(base).json()["sample_count"] > 200, 10, "recording")
 
         forced = client.put(f"{base}/mode", json={"mode": "robot_in_charge"})
         assert forced.status_code == 200, forced.text
@@ -219,11 +212,11 @@ def test_a_therapist_steers_the_running_session(stack: Stack):
 
         stopped = client.post(f"{base}/estop")
         assert stopped.status_code == 200 and stopped.json()["status"] == "faulted"
-        _wait(lambda: next(d for d in client.get("/api/v1/devices").json()
+        wait_for(lambda: next(d for d in client.get("/api/v1/devices").json()
                            if d["device_id"] == "pvsed-1")["status"] == "estop", 5, "the device's E-stop")
         assert client.post(f"{base}/pause").status_code == 409
         assert client.get(f"{base}/safety").json()["device_status"] == "estop"
-        kinds = _wait(lambda: (k := [e["kind"] for e in client.get(f"{base}/events").json()])[-1:] == ["faulted"]
+        kinds = wait_for(lambda: (k := [e["kind"] for e in client.get(f"{base}/events").json()])[-1:] == ["faulted"]
                       and k, 5, "the recorded end of the session")
         for kind in ("forced_mode", "params_changed", "paused", "resumed", "estop", "faulted"):
             assert kind in kinds, f"no {kind} event in {kinds}"
@@ -255,7 +248,7 @@ def test_a_session_starts_from_a_preset_and_records_its_version(stack: Stack):
         assert (session["preset_version_id"], session["preset_id"], session["preset_version"]) == \
             (version["id"], preset["id"], 2)
         assert session["params"] == {"R_a": 6.0, "beta": 0.5}  # the version's, with the request's over them
-        started = _wait(lambda: next((e for e in client.get(f"/api/v1/sessions/{session['id']}/events").json()
+        started = wait_for(lambda: next((e for e in client.get(f"/api/v1/sessions/{session['id']}/events").json()
                                       if e["kind"] == "started"), None), 5, "the started event")
         assert started["data"]["params"] == {"R_a": 6.0, "beta": 0.5}  # what the runtime runs
         assert client.post(f"/api/v1/sessions/{session['id']}/stop").status_code == 200
@@ -276,7 +269,7 @@ def test_an_mvc_calibration_runs_on_the_device_and_normalises_the_next_session(s
         assert started.status_code == 202, started.text
         calibration = started.json()
         assert calibration["status"] == "running" and calibration["channels"] == ["biceps", "triceps"]
-        done = _wait(lambda: (c := client.get(f"{base}/{calibration['id']}").json())["status"] != "running" and c,
+        done = wait_for(lambda: (c := client.get(f"{base}/{calibration['id']}").json())["status"] != "running" and c,
                      10, "the end of the trial")
         assert done["status"] == "done" and len(done["mvc_mV"]) == 2 and min(done["mvc_mV"]) > 0, done
         assert [c["id"] for c in client.get(base).json()][0] == calibration["id"]
@@ -287,7 +280,7 @@ def test_an_mvc_calibration_runs_on_the_device_and_normalises_the_next_session(s
         sid = response.json()["id"]
         busy = client.post(base, json={"device_id": "pvsed-1", "duration_s": 1.0})
         assert busy.status_code == 409 and "busy with session" in busy.json()["detail"]
-        started_event = _wait(lambda: next((e for e in client.get(f"/api/v1/sessions/{sid}/events").json()
+        started_event = wait_for(lambda: next((e for e in client.get(f"/api/v1/sessions/{sid}/events").json()
                                             if e["kind"] == "started"), None), 5, "the started event")
         assert started_event["data"]["mvc_from"] == "patient"
         assert started_event["data"]["mvc"] == pytest.approx(done["mvc_mV"])
