@@ -1,6 +1,8 @@
 """One closed-loop session in one process: a device simulator in its device node (lockstep, no wall clock)
-against the runtime's very SessionLoop and binding, through the real bus codec — the same code a session
-over the bus runs, without processes.
+against the runtime's very SessionLoop and binding — the same code a session over the bus runs, without
+processes. The messages pass as objects (``DeviceNode(deliver=…)``, ``accept_command``); with
+``through_codec`` each one is encoded and decoded on the way, as on the bus. Both give the same record,
+bit for bit (tests/controllers/simulate), because the codec round trip is exact: msgpack float64.
 
 Two things a lockstep run hides can be added on purpose: a command latency (``delay_periods``: commands
 wait in a queue for that many extra control periods before ``node.on_command``, as over the bus where they
@@ -101,7 +103,7 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
         schedule: str | None = None, seconds: float = 10.0, params: dict | None = None, load_kg: float = 0.0,
         seed: int = 0, rate_hz: float | None = None, physics_rate_hz: float | None = None,
         delay_periods: int = 0, activate_at_s: float = 0.0, mode: str | None = None,
-        patient_params: dict | None = None,
+        patient_params: dict | None = None, through_codec: bool = False,
         progress: Callable[[float, float], None] | None = None) -> Run:
     """Run ``seconds`` of session from ``activate_at_s`` (device time) and return the record.
 
@@ -119,12 +121,18 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
                          patient_params=dict(patient_params or {}))
     model = build_model(device, options)
     inbox: list = []
+
+    def post(key, item):
+        inbox.append((key, item))
+
     node = DeviceNode(model, f"{device.replace('_', '-')}-sim", rate_hz=rate_hz, physics_rate_hz=physics_rate_hz,
-                      publish=lambda key, payload: inbox.append((key, payload)))
+                      publish=post if through_codec else None, deliver=None if through_codec else post)
+    take_command = node.on_command if through_codec else node.accept_command
     truth_names, truth_of = TRUTH.get(device, ((), lambda m: ()))
     queue: collections.deque = collections.deque()
     loop: SessionLoop | None = None
-    truth: dict[float, tuple[float, ...]] = {}
+    truth_t: list[float] = []  # device time of each state published in a session, and the truth then
+    truth_v: list[tuple[float, ...]] = []
     rows_t: list[float] = []
     rows: dict[str, list[float]] = collections.defaultdict(list)
     fault, fault_t = "", math.nan
@@ -140,14 +148,15 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
             if mode:
                 events.append(loop.set_mode(mode))
         while queue and queue[0][0] <= i:
-            node.on_command(queue.popleft()[1])
+            take_command(queue.popleft()[1])
         if loop is not None:
-            truth[round(node.t, 6)] = truth_of(model)  # what the state published in this tick shows
-        node.advance(1)
-        for key, payload in inbox:
+            truth_t.append(node.t)  # what the state published in this tick shows
+            truth_v.append(truth_of(model))
+        node.tick()
+        for key, item in inbox:
             if loop is None:
                 continue
-            message = decode(key, payload)
+            message = decode(key, item) if through_codec else item
             if isinstance(message, EmgBlock):
                 loop.on_emg(message)
             elif isinstance(message, ReferenceState):
@@ -158,7 +167,7 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
                 if result.fault and not fault:
                     fault, fault_t = result.fault, message.t
                 if result.command is not None:
-                    queue.append((i + 1 + delay_periods, encode(result.command)))
+                    queue.append((i + 1 + delay_periods, encode(result.command) if through_codec else result.command))
                 if result.batch is not None:
                     _collect(result.batch, rows_t, rows)
         inbox.clear()
@@ -172,7 +181,7 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
         _collect(batch, rows_t, rows)
     wall = time.perf_counter() - wall0
     t = np.asarray(rows_t)
-    gt = np.array([truth[round(x, 6)] for x in t], dtype=float).reshape(len(t), len(truth_names))
+    gt = _truth_at(t, truth_t, truth_v, len(truth_names))
     codes = np.asarray(rows.get("mode", []), dtype=float)
     modes = np.array([mode_name(c) for c in codes], dtype=object)
     settings = {"controller": controller, "device": device, "patient": patient, "schedule": schedule,
@@ -184,6 +193,18 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
                fault_t=fault_t, info=node.info, events=events, settings=settings, wall_s=wall,
                supervision={"saturated": loop.supervisor.saturations if loop else 0,
                             "rate_limited": loop.supervisor.rate_limited if loop else 0})
+
+
+def _truth_at(t: np.ndarray, truth_t: list[float], truth_v: list[tuple[float, ...]], width: int) -> np.ndarray:
+    """The truth rows (len(t), width) at the recorded times: each t is the device time of a published
+    state, the very float stored in ``truth_t``."""
+    if not len(t):
+        return np.zeros((0, width))
+    times = np.asarray(truth_t)
+    index = np.searchsorted(times, t)
+    if np.any(index >= len(times)) or np.any(times[np.minimum(index, len(times) - 1)] != t):
+        raise AssertionError("a recorded time is not the time of a published state")
+    return np.asarray(truth_v, dtype=float).reshape(len(times), width)[index]
 
 
 def _collect(batch, rows_t, rows) -> None:

@@ -2,7 +2,10 @@
 
 Transport-free: the node publishes through a ``publish(key, payload_bytes)`` callable and is fed through
 ``on_command(payload)``, ``handle_control(payload) -> bytes`` and ``handle_info(payload) -> bytes``;
-``devices.node.transport`` wires these to Zenoh, tests call them directly. The clock is not inside either:
+``devices.node.transport`` wires these to Zenoh, tests call them directly. In one process (the offline
+simulator) ``deliver(key, message)`` takes the messages themselves instead of their encoding, and
+``accept_command(command)`` takes a Command object: the same checks, without a codec round trip that
+would give back an equal message. The clock is not inside either:
 ``tick()`` runs one control period, ``advance(n)`` runs n of them back to back (lockstep, for tests), and
 ``devices.node.runner`` paces ``tick()`` in real time.
 
@@ -75,7 +78,8 @@ class DeviceNode:
 
     def __init__(self, model: DeviceModel, device_id: str, *, rate_hz: float = 500.0,
                  physics_rate_hz: float = 1000.0, watchdog_periods: int = 20, emg_block_s: float = 0.02,
-                 publish: Callable[[str, bytes], None] | None = None):
+                 publish: Callable[[str, bytes], None] | None = None,
+                 deliver: Callable[[str, Any], None] | None = None):
         keys.check_id(device_id)
         if rate_hz <= 0 or physics_rate_hz <= 0:
             raise ValueError("rates must be positive")
@@ -94,6 +98,7 @@ class DeviceNode:
         self.dt = 1.0 / self.physics_rate_hz
         self.control_period = 1.0 / self.rate_hz
         self._publish = publish or (lambda key, payload: None)
+        self._deliver = deliver  # set: messages go out as objects, not encoded (one process, no bus)
 
         self.device_id = device_id
         d = model.describe()
@@ -171,8 +176,14 @@ class DeviceNode:
         """A payload received on the command key: decoded, validated, kept as the newest command."""
         arrived = time.perf_counter()
         command = self.drops.decode(self.key_command, payload, Command)
-        if command is None:
-            return
+        if command is not None:
+            self._take_command(command, arrived)
+
+    def accept_command(self, command: Command) -> None:
+        """A Command object from this process (no bus between): the checks of ``on_command`` after decoding."""
+        self._take_command(command, time.perf_counter())
+
+    def _take_command(self, command: Command, arrived: float) -> None:
         if command.device_id != self.device_id:
             self.drops.record("wrong_device", f"command for {command.device_id!r} on {self.key_command}")
             return
@@ -463,7 +474,10 @@ class DeviceNode:
 
     def _send(self, key: str, message) -> None:
         try:
-            self._publish(key, encode(message))
+            if self._deliver is not None:
+                self._deliver(key, message)
+            else:
+                self._publish(key, encode(message))
         except Exception as exc:  # the bus must not stop the device clock
             self.stats["publish_errors"] += 1
             if self.stats["publish_errors"] in (1, 100) or self.stats["publish_errors"] % 10000 == 0:

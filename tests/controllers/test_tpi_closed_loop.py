@@ -1,5 +1,6 @@
 """The TPI law in closed loop with the PVSED simulator and its virtual patient (tests/controllers/closed_loop.py):
-device node in lockstep, session loop, real codec; with one and two control periods of command latency
+device node in lockstep, session loop (messages as objects: the codec path gives the same record, see
+tests/controllers/simulate/test_codec_path.py); with one and two control periods of command latency
 and with a session that starts in the middle of a curl.
 
 Checked against the device's limits and the papers' equations, not against recorded numbers: no

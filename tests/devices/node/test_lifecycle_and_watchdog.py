@@ -233,12 +233,15 @@ def test_stale_commands_do_not_feed_the_watchdog(bus):
     assert bus.states[-1].last_command_seq == 0 and bus.states[-1].status == "active"
 
 
-def test_wrong_device_and_wrong_dof_are_dropped(bus):
+@pytest.mark.parametrize("as_object", [False, True], ids=["payload", "object"])
+def test_wrong_device_and_wrong_dof_are_dropped(bus, as_object):
     node = pvsed_node(bus)
     control(node, "activate")
-    node.on_command(command_bytes("someone-else", 0))
-    node.on_command(command_bytes(ID, 1, motor_torque=[1.0, 2.0]))
-    node.on_command(command_bytes(ID, 2, stiffness=[]))  # empty = not commanded: accepted
+    # a Command object from the same process (accept_command) gets the checks a payload gets after decoding
+    take = (lambda payload: node.accept_command(decode(node.key_command, payload))) if as_object else node.on_command
+    take(command_bytes("someone-else", 0))
+    take(command_bytes(ID, 1, motor_torque=[1.0, 2.0]))
+    take(command_bytes(ID, 2, stiffness=[]))  # empty = not commanded: accepted
     node.tick()
     assert node.drops.snapshot() == {"wrong_device": 1, "wrong_dof": 1}
     assert bus.states[-1].last_command_seq == 2
