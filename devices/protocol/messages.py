@@ -42,9 +42,12 @@ def all_finite(values: list[float]) -> bool:
     return math.isfinite(sum(values)) or all(math.isfinite(value) for value in values)
 
 
-def _finite(name: str, values: list[float]) -> None:
-    if not all_finite(values):
-        raise ValueError(f"{name} holds a non-finite value")
+def _finite(**fields: list[float]) -> None:
+    """ValueError naming the first field that holds a NaN or an infinity. Callers first try the sum of all
+    the fields' sums (one expression; finite in the common case) and call this only when it is not."""
+    for name, values in fields.items():
+        if not all_finite(values):
+            raise ValueError(f"{name} holds a non-finite value")
 
 
 def _same_length(dof: int, **fields: list[float]) -> None:
@@ -118,12 +121,12 @@ class DeviceState(Message, frozen=True, kw_only=True, tag="device_state"):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        dof = len(self.q)
-        _same_length(dof, qd=self.qd)
-        _finite("q", self.q)
-        _finite("qd", self.qd)
+        if len(self.qd) != len(self.q):
+            _same_length(len(self.q), qd=self.qd)
         if not math.isfinite(self.t):
             raise ValueError("t is not finite")
+        if not math.isfinite(sum(self.q) + sum(self.qd)):
+            _finite(q=self.q, qd=self.qd)
 
 
 class EmgBlock(Message, frozen=True, kw_only=True, tag="emg_block"):
@@ -158,9 +161,10 @@ class ReferenceState(Message, frozen=True, kw_only=True, tag="reference_state"):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _same_length(len(self.q), qd=self.qd)
-        _finite("q", self.q)
-        _finite("qd", self.qd)
+        if len(self.qd) != len(self.q):
+            _same_length(len(self.q), qd=self.qd)
+        if not math.isfinite(sum(self.q) + sum(self.qd)):
+            _finite(q=self.q, qd=self.qd)
 
 
 # --- runtime → device -------------------------------------------------------------------------------
@@ -181,9 +185,8 @@ class Command(Message, frozen=True, kw_only=True, tag="command"):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _finite("motor_torque", self.motor_torque)
-        _finite("stiffness", self.stiffness)
-        _finite("position", self.position)
+        if not math.isfinite(sum(self.motor_torque) + sum(self.stiffness) + sum(self.position)):
+            _finite(motor_torque=self.motor_torque, stiffness=self.stiffness, position=self.position)
 
 
 class DeviceControlRequest(Message, frozen=True, kw_only=True, tag="device_control"):
