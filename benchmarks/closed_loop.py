@@ -1,11 +1,13 @@
 """Real-time factor of ``controllers.simulate``: each law in closed loop with its device simulator in lockstep
-(physics, virtual patient, sEMG synthesis, the bus codec, the runtime's session loop with its sEMG
-conditioning, law and supervisor), as ``python -m controllers.simulate`` runs them. The PVSED also at 1 kHz
-control (its physics rate).
+(physics, virtual patient, sEMG synthesis, the device node, the runtime's session loop with its sEMG
+conditioning, law and supervisor; the messages passed as objects), as ``python -m controllers.simulate``
+runs them. The PVSED also at 1 kHz control (its physics rate). ``realtime_factor_through_codec``: the same
+run with every message encoded and decoded on the way, as on the bus (the record is the same bit for bit).
 
 Baselines, measured in the same run (CPU time of this process, so that other load on the machine counts
 less than wall time would):
-- ``simulator_alone``: the device model in its node commanded with a fixed safe command — what the physics,
+- ``simulator_alone``: the device model in its node commanded with a fixed safe command (a Command object
+  each period, the states delivered as objects and dropped) — what the physics,
   the virtual patient and the node cost per tick; ``closed_loop / simulator_alone`` says what the control
   side adds;
 - ``plain_numpy``: the smallest closed loop written plainly with numpy — a 2-DOF arm (mass matrix solve,
@@ -30,7 +32,7 @@ import numpy as np
 
 from controllers.simulate import run as simulate, summarise
 from devices.node.node import DeviceNode
-from devices.protocol import Command, encode
+from devices.protocol import Command
 from devices.sim.kinds import SimOptions, build_model
 
 CASES = (  # (controller, device, control rate Hz)
@@ -45,7 +47,7 @@ GOAL = {"pvsed": 20.0, "end_effector": 10.0, "cable_arm": 10.0}  # real-time fac
 def _simulator_alone(device: str, seconds: float, rate_hz: float) -> float:
     model = build_model(device, SimOptions(patient="moderate", schedule="ppc" if device == "cable_arm" else "active"))
     node = DeviceNode(model, "bench-1", rate_hz=rate_hz, physics_rate_hz=max(1000.0, rate_hz),
-                      publish=lambda key, payload: None)
+                      deliver=lambda key, message: None)
     node.control("activate")
     info = node.info
     hold = {"motor_torque": [0.0] * info.dof}
@@ -54,7 +56,7 @@ def _simulator_alone(device: str, seconds: float, rate_hz: float) -> float:
     t0 = time.process_time()
     for i in range(int(seconds * rate_hz)):
         node.advance(1)
-        node.on_command(encode(Command(device_id="bench-1", seq=i, state_seq=i, **hold)))
+        node.accept_command(Command(device_id="bench-1", seq=i, state_seq=i, **hold))
     return time.process_time() - t0
 
 
@@ -127,6 +129,9 @@ def run(seconds: float = 60.0, profile_s: float = 3.0) -> dict:
         t0 = time.process_time()
         record = simulate(controller, device, patient="moderate", seconds=seconds, rate_hz=rate)
         total = time.process_time() - t0
+        t0 = time.process_time()
+        simulate(controller, device, patient="moderate", seconds=seconds, rate_hz=rate, through_codec=True)
+        total_codec = time.process_time() - t0
         summary = summarise(record.series, record.modes, record.duration_s)
         rtf = seconds / total
         results[f"{controller}_on_{device}_{rate:g}hz"] = {
@@ -135,6 +140,7 @@ def run(seconds: float = 60.0, profile_s: float = 3.0) -> dict:
             "realtime_factor": round(rtf, 1),
             "goal_realtime_factor": GOAL[device],
             "meets_goal": bool(rtf >= GOAL[device]),
+            "realtime_factor_through_codec": round(seconds / total_codec, 1),
             "realtime_factor_simulator_alone": round(seconds / baseline, 1),
             "realtime_factor_plain_numpy": round(seconds / plain, 1),
             "closed_loop_vs_simulator_alone": round(total / baseline, 2),

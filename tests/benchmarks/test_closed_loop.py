@@ -11,7 +11,8 @@ def test_short_run_reports_realtime_factors_baselines_and_where_the_time_goes():
     report = json.loads(json.dumps(closed_loop.run(seconds=0.2, profile_s=0.1)))  # JSON-ready
     assert set(report) == {f"{c}_on_{d}_{r:g}hz" for c, d, r in closed_loop.CASES}
     for name, case in report.items():
-        for key in ("realtime_factor", "realtime_factor_simulator_alone", "realtime_factor_plain_numpy"):
+        for key in ("realtime_factor", "realtime_factor_through_codec", "realtime_factor_simulator_alone",
+                    "realtime_factor_plain_numpy"):
             assert math.isfinite(case[key]) and case[key] > 0, (name, key, case[key])
         assert case["fault"] == "none"
         assert isinstance(case["meets_goal"], bool)
