@@ -127,11 +127,11 @@ class SessionLoop:
             if previous:
                 result.events.append(self.event("mode_changed", f"mode {previous} → {self.mode}",
                                                 {"from": previous, "to": self.mode}))
-        row = dict(outputs.row)
-        row["mode"] = float(MODE_CODES.get(self.mode, math.nan))
+        row = outputs.row
+        mode_code = float(MODE_CODES.get(self.mode, math.nan))
         self._times.append(state.t)
         for name, values in self._rows.items():
-            values.append(float(row.get(name, math.nan)))
+            values.append(mode_code if name == "mode" else float(row.get(name, math.nan)))
         if len(self._times) >= self.batch_size:
             result.batch = self.flush()
         return result

@@ -367,7 +367,8 @@ class DeviceNode:
                 self.timing.judge(applied, self._seq - 1)  # did the answer to the previous state make it?
 
         measurement = self.model.measure()
-        if not all_finite(measurement.q) or not all_finite(measurement.qd):
+        if not math.isfinite(sum(measurement.q) + sum(measurement.qd)) and not (
+                all_finite(measurement.q) and all_finite(measurement.qd)):  # one expression when all is well
             self.stats["non_finite"] += 1
             self._fault("model produced a non-finite measurement")
         else:
@@ -377,7 +378,7 @@ class DeviceNode:
                         self._fault(f"over-speed: joint {self.info.joint_names[i]} at {qd:.2f} rad/s "
                                     f"(limit {limit:.2f} rad/s)")
                         break
-            t = self.t
+            t = self._tick / self.physics_rate_hz
             seq = self._seq
             with self._lock:  # one consistent snapshot of the lifecycle fields
                 status, reason, last_seq, missed = self._status, self._reason, self._last_seq, self._missed
