@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -136,8 +137,7 @@ class PpcParams:
         return np.array([self.torque_max_1, self.torque_max_2])
 
 
-@dataclass(frozen=True)
-class PpcState:
+class PpcState(NamedTuple):
     """t: time since the first step (s) the bound decays over; rho_inf (m) and its rate (m/s); K_a, D_a per
     axis (N·m, N·m·s); tank energy (N·m, z-space); xd_dot: the last desired handle velocity (m/s, for ẍ_d by
     difference); phi: last JSI; violation: on the last step; violations: onsets so far."""
@@ -154,8 +154,7 @@ class PpcState:
     violations: int = 0
 
 
-@dataclass(frozen=True)
-class PpcInputs:
+class PpcInputs(NamedTuple):
     """q, qd: joint angles (rad) and velocities (rad/s), (shoulder, elbow); q_ref, qd_ref (and optionally
     qdd_ref, rad/s²): the desired joint trajectory, turned into x_d, ẋ_d, ẍ_d by the arm's kinematics
     (without qdd_ref ẍ_d is the difference of ẋ_d over one step); phi: a JSI computed elsewhere (0…1);
@@ -170,8 +169,7 @@ class PpcInputs:
     activation: tuple[float, ...] | None = None
 
 
-@dataclass(frozen=True)
-class PpcOutputs:
+class PpcOutputs(NamedTuple):
     """torque: joint torques (N·m), clipped to ±torque_max; saturated: whether a clip acted; e: handle error
     x − x_d (m); bound: μ ρ per axis (m); rho_inf (m); z, z_dot (-, 1/s); K, D: the applied diagonal stiffness
     and damping (N·m, N·m·s; K = K_d while the tank is off); K_a, D_a: their adaptive parts; lambda_z used

@@ -18,7 +18,7 @@ Guard: the transform is singular at |e| = ξ. :func:`transform` evaluates it at 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 
 def flexible_rho_inf(delta_0: float, delta_1: float, phi: float) -> float:
@@ -37,8 +37,7 @@ def bound(rho_0: float, rho_inf: float, k: float, t: float, rho_inf_rate: float 
     return rho, rho_d, rho_dd
 
 
-@dataclass(frozen=True)
-class Transformed:
+class Transformed(NamedTuple):
     """One axis: e, ė used (clipped e, m and m/s), z, ż (-, 1/s), ψ (m), ψ̇ (m/s), ω (1/s), ω_ψ = ψ ω and its
     rate (m/s, m/s²), clipped: whether |e| had reached (1 − margin) ξ."""
 

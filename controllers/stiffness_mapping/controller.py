@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 from functools import cached_property
 
 import numpy as np
@@ -134,8 +135,7 @@ class MappingParams:
         return self.M_d_x, self.M_d_y
 
 
-@dataclass(frozen=True)
-class MappingState:
+class MappingState(NamedTuple):
     """Controller memory. e, de: deviation X_r - X_d (m) and its rate (m/s); K_set: stiffness set-point (N/m);
     weight: the admittance's force weight (0..1); K_h, K_a: filtered endpoint stiffnesses (N/m); force:
     handle force filtered for the impedance (N); force_ff: filtered for the feed-forward (N). started False
@@ -152,8 +152,7 @@ class MappingState:
     force_ff: Pair = (0.0, 0.0)
 
 
-@dataclass(frozen=True)
-class MappingInputs:
+class MappingInputs(NamedTuple):
     """q (rad), qd (rad/s): measured joints; x_d (m), xd_d (m/s), xdd_d (m/s^2): task trajectory X_d in the
     robot frame; force: handle force of the patient's hand on the robot (N, x, y, robot frame);
     activity_healthy, activity_affected: the four normalised muscle activities of each arm in [0, 1]
@@ -169,8 +168,7 @@ class MappingInputs:
     activity_affected: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
 
-@dataclass(frozen=True)
-class MappingOutputs:
+class MappingOutputs(NamedTuple):
     """torque: joint torque command (N m, clipped to +-torque_max); x_r (m), xd_r (m/s): compliant reference;
     q_r (rad): its joint reference; K_d (N/m) and B_d (N s/m): impedance in use per axis (set-point);
     K_d_target (N/m): the law's target before the rate limit; K_end_healthy, K_end_affected (N/m): filtered

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from .plant import PvsedPlant
 
@@ -85,8 +86,7 @@ def soft_clip(x: float, limit: float, sharpness: float = 5.0) -> tuple[float, fl
     return value, 0.5 * (tp - tm), 0.5 * b * ((1.0 - tp * tp) - (1.0 - tm * tm))
 
 
-@dataclass(frozen=True)
-class BacksteppingResult:
+class BacksteppingResult(NamedTuple):
     """Motor torque tau_1 (N m, saturated), the errors e, delta, Ups, Gam, the virtual motor position z3d
     (rad), the demanded spring torque N before its clip (N m) and tau_1 before saturation (N m)."""
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 from functools import cached_property
 
 from ..musculoskeletal.elbow import (
@@ -155,8 +156,7 @@ class TpiParams:
                                   deflection=math.radians(self.deflection_limit_deg), motor_torque=self.torque_max)
 
 
-@dataclass(frozen=True)
-class TpiState:
+class TpiState(NamedTuple):
     """Controller memory. started False until the first step has seeded the filters from the inputs."""
 
     started: bool = False
@@ -169,8 +169,7 @@ class TpiState:
     catch_up: CatchUpState = CatchUpState()  # start-up offset of theta_jd from theta_ref + Delta, decays to 0
 
 
-@dataclass(frozen=True)
-class TpiInputs:
+class TpiInputs(NamedTuple):
     """theta_j, theta_1 (rad), dtheta_j, dtheta_1 (rad/s): output link (affected forearm) and main motor;
     stiffness: measured VSA stiffness K (N m/rad); theta_ref (rad), dtheta_ref (rad/s): healthy arm;
     activation: (biceps, triceps) of the healthy arm in [0, 1]; K_d: precomputed reference stiffness
@@ -189,8 +188,7 @@ class TpiInputs:
     interaction: float | None = None
 
 
-@dataclass(frozen=True)
-class TpiOutputs:
+class TpiOutputs(NamedTuple):
     """K_d, stiffness_setpoint (N m/rad); tpi (-); mode (one of MODES: the forced mode if one is set, else
     derived from TPI); tau_h_hat, motor_torque (N m); theta_compliant (rad, theta_jd = theta_ref + Delta);
     theta_error_deg (deg, theta_ref - theta_j)."""
@@ -258,8 +256,8 @@ def step(params: TpiParams, state: TpiState, inputs: TpiInputs, dt: float) -> tu
         # catch-up offset, which decays at a bounded speed (catch_up_time_s, catch_up_speed_deg_s)
         observer = torque_observer_seed(params.plant, inputs.theta_j, inputs.dtheta_j, inputs.theta_1, K, tau_j)
         delta0 = observer.rest.value / state.stiffness_setpoint
-        state = replace(
-            state, started=True, observer=observer, impedance=ImpedanceState(delta0, 0.0),
+        state = state._replace(
+            started=True, observer=observer, impedance=ImpedanceState(delta0, 0.0),
             reference=ReferenceFilterState(inputs.theta_j, inputs.dtheta_j, 0.0, 0.0),
             last_stiffness=K, stiffness_rate=0.0,
             catch_up=CatchUpState(inputs.theta_j - inputs.theta_ref - delta0, inputs.dtheta_j - inputs.dtheta_ref),

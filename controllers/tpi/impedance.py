@@ -9,11 +9,10 @@ direction the patient pushes, by tau_h / K_m at rest. Units: rad, N m, N m/rad, 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 
-@dataclass(frozen=True)
-class ImpedanceState:
+class ImpedanceState(NamedTuple):
     """Deflection Delta (rad) and its rate (rad/s)."""
 
     delta: float = 0.0
@@ -43,8 +42,7 @@ def impedance_step(state: ImpedanceState, tau_h: float, dt: float, M_m: float, K
     )
 
 
-@dataclass(frozen=True)
-class CatchUpState:
+class CatchUpState(NamedTuple):
     """Start-up offset of the compliant reference (rad) and its rate (rad/s); both decay to 0."""
 
     offset: float = 0.0
@@ -75,8 +73,7 @@ def catch_up_step(s: CatchUpState, dt: float, time_constant: float, max_rate: fl
     return CatchUpState(offset, rate)
 
 
-@dataclass(frozen=True)
-class ReferenceFilterState:
+class ReferenceFilterState(NamedTuple):
     """Smoothed reference y and its first three derivatives (rad, rad/s, rad/s^2, rad/s^3)."""
 
     y: float = 0.0

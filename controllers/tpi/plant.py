@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 GRAVITY = 9.81
 
@@ -48,8 +49,7 @@ def human_torque_estimate(plant: PvsedPlant, theta_j: float, dtheta_j: float, dd
     return plant.J_j * ddtheta_j + plant.B_j * dtheta_j + plant.gravity(theta_j) - K * (theta_1 - theta_j)
 
 
-@dataclass(frozen=True)
-class FilterState:
+class FilterState(NamedTuple):
     """Second-order low-pass state: filtered value y and its rate y' (units of the input, and per second)."""
 
     value: float = 0.0
@@ -76,8 +76,7 @@ def lowpass2_step(state: FilterState, x: float, dt: float, omega: float, zeta: f
                        v0 + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
 
 
-@dataclass(frozen=True)
-class TorqueObserverState:
+class TorqueObserverState(NamedTuple):
     """Filters of the sensorless estimate: momentum J_j th_j' (its rate is the inertial torque) and the
     remaining terms B_j th_j' + G_j - K (th_1 - th_j)."""
 

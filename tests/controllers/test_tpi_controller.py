@@ -96,7 +96,7 @@ def test_K_d_from_activations_or_precomputed_gives_the_same_step():
     inputs = TpiInputs(0.8, 0.1, 0.95, 0.1, 20.0, 0.9, 0.2, activation=(0.3, 0.05))
     a, sa = step(P, initial_state(P), inputs, DT)
     K_d = reference_stiffness(P, (0.3, 0.05), 0.9)
-    b, sb = step(P, initial_state(P), replace(inputs, K_d=K_d), DT)
+    b, sb = step(P, initial_state(P), inputs._replace(K_d=K_d), DT)
     assert a == b and sa == sb
     assert a.K_d == pytest.approx(K_d) and K_d > P.beta
 
@@ -111,7 +111,7 @@ def test_step_is_pure():
     assert out1.theta_error_deg == pytest.approx(math.degrees(0.05))
     assert abs(out1.stiffness_setpoint - P.sigma_min) <= P.stiffness_rate_limit * DT
     with pytest.raises(ValueError):
-        step(P, s0, replace(inputs, stiffness=0.0), DT)
+        step(P, s0, inputs._replace(stiffness=0.0), DT)
 
 
 def test_params_for_subject_and_shared_stiffness_map():

@@ -4,8 +4,7 @@ law's parameters from the device's ``info`` and the patient's record."""
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
-from typing import Any, Iterable, Mapping, Protocol
+from typing import Any, Iterable, Mapping, NamedTuple, Protocol
 
 import numpy as np
 
@@ -17,8 +16,7 @@ from devices.protocol import DeviceInfo, DeviceState, ReferenceState
 NEUTRAL_A = 0.0  # activation shape factor: the linear limit unless the patient's profile sets one
 
 
-@dataclass(frozen=True)
-class BindingOutputs:
+class BindingOutputs(NamedTuple):
     setpoints: dict[str, list[float]]  # Command fields
     row: dict[str, float]  # telemetry columns (devices.protocol.columns)
     mode: str

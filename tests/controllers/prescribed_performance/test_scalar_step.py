@@ -4,8 +4,6 @@ reference acceleration) and along a closed-loop run; the scalar task-space terms
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -16,13 +14,13 @@ from .reference import reference_step
 
 
 def assert_outputs_equal(fast, ref, rtol=1e-9, atol=1e-12):
-    for field in dataclasses.fields(ref):
-        a, b = getattr(fast, field.name), getattr(ref, field.name)
+    for name in ref._fields:
+        a, b = getattr(fast, name), getattr(ref, name)
         if isinstance(b, (str, bool, int)) and not isinstance(b, float):
-            assert a == b, field.name
+            assert a == b, name
         else:
             np.testing.assert_allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=rtol, atol=atol,
-                                       err_msg=field.name)
+                                       err_msg=name)
 
 
 @pytest.mark.parametrize("seed", range(5))
