@@ -38,6 +38,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--rate", type=float, help="control rate (Hz; default: the device's)")
     p.add_argument("--delay-periods", type=int, default=0, help="extra command latency (control periods)")
+    p.add_argument("--through-codec", action="store_true",
+                   help="encode and decode every message as on the bus (slower; the same record)")
     p.add_argument("--out", type=Path, help="write the recording (CSV, docs/recording-format.md)")
     p.add_argument("--progress-every", type=float, default=2.0, metavar="S",
                    help="wall-clock seconds between progress lines on stderr")
@@ -71,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
                                        what=f"controller {args.controller!r}") for text in args.set)
         record = run(args.controller, device, patient=args.patient, schedule=args.schedule, seconds=args.duration,
                      params=params, load_kg=args.load_kg, seed=args.seed, rate_hz=args.rate,
-                     delay_periods=args.delay_periods, mode=None if args.mode == "auto" else args.mode,
+                     delay_periods=args.delay_periods, through_codec=args.through_codec, mode=None if args.mode == "auto" else args.mode,
                      progress=Progress(args.quiet, args.progress_every))
     except (ParameterError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
