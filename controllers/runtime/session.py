@@ -70,7 +70,10 @@ class SessionLoop:
         self._command_seq = 0
         self._batch_seq = 0
         self._event_seq = 0
-        self._rows: dict[str, list[float]] = {name: [] for name in self.binding.column_names}
+        # the rows of the batch being filled, as the binding returned them (columns are built at flush,
+        # one list comprehension per column instead of one append per column and tick)
+        self._rows: list[dict[str, float]] = []
+        self._modes: list[float] = []
         self._times: list[float] = []
         self.last_t = math.nan
         # device states that never arrived (the bus drops under overload rather than stall a device clock):
@@ -127,11 +130,9 @@ class SessionLoop:
             if previous:
                 result.events.append(self.event("mode_changed", f"mode {previous} → {self.mode}",
                                                 {"from": previous, "to": self.mode}))
-        row = outputs.row
-        mode_code = float(MODE_CODES.get(self.mode, math.nan))
         self._times.append(state.t)
-        for name, values in self._rows.items():
-            values.append(mode_code if name == "mode" else float(row.get(name, math.nan)))
+        self._rows.append(outputs.row)
+        self._modes.append(float(MODE_CODES.get(self.mode, math.nan)))
         if len(self._times) >= self.batch_size:
             result.batch = self.flush()
         return result
@@ -181,11 +182,12 @@ class SessionLoop:
     def flush(self) -> TelemetryBatch | None:
         if not self._times:
             return None
-        batch = TelemetryBatch(session_id=self.session_id, seq=self._batch_seq, t=self._times,
-                               series=self._rows)
+        nan, rows = math.nan, self._rows
+        series = {name: self._modes if name == "mode" else [float(row.get(name, nan)) for row in rows]
+                  for name in self.binding.column_names}
+        batch = TelemetryBatch(session_id=self.session_id, seq=self._batch_seq, t=self._times, series=series)
         self._batch_seq += 1
-        self._times = []
-        self._rows = {name: [] for name in self.binding.column_names}
+        self._times, self._rows, self._modes = [], [], []
         return batch
 
     @property
