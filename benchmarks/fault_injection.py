@@ -139,14 +139,20 @@ def _ready(client, device_id: str) -> None:
             raise ScenarioError(f"reset of {device_id} refused: {response.text}")
 
 
-def _start_session(client, device_id: str, supervision: str = "remote") -> str:
-    _ready(client, device_id)
+def _start_session(client, device_id: str, supervision: str = "remote", attempts: int = 3) -> str:
     patient = client.get("/api/v1/patients").json()["items"][0]["id"]
-    response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device_id,
-                                                     "controller": "tpi", "params": {},
-                                                     "supervision": supervision})
-    if response.status_code != 201:
-        raise ScenarioError(f"session on {device_id} not started: {response.status_code} {response.text}")
+    for attempt in range(1, attempts + 1):
+        _ready(client, device_id)
+        response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device_id,
+                                                         "controller": "tpi", "params": {},
+                                                         "supervision": supervision})
+        if response.status_code == 201:
+            break
+        # a stop the device latched after _ready looked (its watchdog, once the previous session's commands
+        # stopped): what a therapist does too — reset it and start again
+        if not (response.status_code == 409 and "reset it" in response.text and attempt < attempts):
+            raise ScenarioError(f"session on {device_id} not started: {response.status_code} {response.text}")
+        time.sleep(0.5)
     session_id = str(response.json()["id"])
     wait_for(lambda: client.get(f"/api/v1/sessions/{session_id}").json()["sample_count"] > 500, 15,
              f"session {session_id} recording")
