@@ -14,6 +14,7 @@ import pytest
 
 from devices.protocol.columns import column_names
 from benchmarks.stack import Stack, start_stack
+from tests.polling import wait_for
 
 pytestmark = pytest.mark.bus
 
@@ -45,9 +46,14 @@ def _series(client, session_id: int) -> dict[str, np.ndarray]:
                                            for k, values in data["series"].items()}}
 
 
-def test_both_2dof_laws_run_side_by_side(stack: Stack):
-    with stack.client("therapist") as client:
-        patient = client.get("/api/v1/patients").json()["items"][0]["id"]
+def _start_both(client, patient: int, attempts: int = 2) -> dict[str, int]:
+    """Both sessions started and still running 4 s later: controller → session id.
+
+    A device's watchdog that ended a session (no command for 40 ms) is the safe answer to a machine so
+    starved that a runtime misses its period — seen at start-up on a loaded 2-core machine, with every
+    control process real-time. That attempt is stopped, the devices are reset and the pair starts again;
+    any other end of a session, or a second watchdog stop, fails the test."""
+    for attempt in range(1, attempts + 1):
         sessions = {}
         for device, controller in DEVICES.items():
             response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device,
@@ -55,11 +61,28 @@ def test_both_2dof_laws_run_side_by_side(stack: Stack):
             assert response.status_code == 201, response.text
             sessions[controller] = response.json()["id"]
         time.sleep(4.0)
-
-        ppc = sessions["prescribed_performance"]
+        ended = {}
         for session_id in sessions.values():
             state = client.get(f"/api/v1/sessions/{session_id}").json()
-            assert state["status"] == "running", (state, client.get(f"/api/v1/sessions/{session_id}/events").json())
+            if state["status"] != "running":
+                ended[session_id] = (state, client.get(f"/api/v1/sessions/{session_id}/events").json())
+        if not ended:
+            return sessions
+        watchdog_only = all(any(e["kind"] == "watchdog" for e in events) for _, events in ended.values())
+        assert watchdog_only and attempt < attempts, ended
+        for session_id in sessions.values():
+            client.post(f"/api/v1/sessions/{session_id}/stop")
+        for device in DEVICES:
+            wait_for(lambda: client.post(f"/api/v1/devices/{device}/reset").status_code == 200, 10,
+                     f"{device} reset")
+    raise AssertionError("unreachable")
+
+
+def test_both_2dof_laws_run_side_by_side(stack: Stack):
+    with stack.client("therapist") as client:
+        patient = client.get("/api/v1/patients").json()["items"][0]["id"]
+        sessions = _start_both(client, patient)
+        ppc = sessions["prescribed_performance"]
         refused = client.patch(f"/api/v1/sessions/{ppc}/params", json={"K_d": [35, 2000]})
         assert refused.status_code == 422
         assert "K_d[y] = 2000 is above its maximum 1000 (N·m)" in refused.json()["detail"]
