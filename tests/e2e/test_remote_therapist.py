@@ -130,7 +130,8 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
         for page in (at_device, remote):
             wait_for(lambda p=page: p.get_by_test_id("session-status").inner_text().strip().lower() == "running", 15,
                      "the running status again")
-            assert page.get_by_test_id("pause-session").inner_text() == "Pause"
+            # the clicking page shows "Resuming…" until its own request returns, which may come after the event
+            wait_for(lambda p=page: p.get_by_test_id("pause-session").inner_text() == "Pause", 5, "a Pause button")
 
         # E-stop from the therapist's page: both pages end on the faulted session
         at_device.get_by_test_id("estop-session").click()
@@ -147,6 +148,9 @@ def test_a_remote_therapist_forces_the_mode_and_both_see_the_e_stop(stack: Stack
     finally:
         context_a.close()
         context_b.close()
-        with stack.client("therapist") as client:  # the E-stop latched the device: ready it for the next test
+        with stack.client("therapist") as client:  # ready the device for the next test: no session, no latched stop
+            running = client.get("/api/v1/sessions", params={"device_id": "pvsed-1", "status": ["running", "paused"]})
+            for session in running.json()["items"]:  # only when a check above failed before the E-stop
+                client.post(f"/api/v1/sessions/{session['id']}/stop")
             client.post("/api/v1/devices/pvsed-1/reset")
     assert not errors, f"uncaught errors in the pages: {errors}"
