@@ -73,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
                                        what=f"controller {args.controller!r}") for text in args.set)
         record = run(args.controller, device, patient=args.patient, schedule=args.schedule, seconds=args.duration,
                      params=params, load_kg=args.load_kg, seed=args.seed, rate_hz=args.rate,
-                     delay_periods=args.delay_periods, through_codec=args.through_codec, mode=None if args.mode == "auto" else args.mode,
+                     delay_periods=args.delay_periods, through_codec=args.through_codec,
+                     mode=None if args.mode == "auto" else args.mode,
                      progress=Progress(args.quiet, args.progress_every))
     except (ParameterError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -5,7 +5,7 @@ processes. The messages pass as objects (``DeviceNode(deliver=…)``, ``accept_c
 bit for bit (tests/controllers/simulate), because the codec round trip is exact: msgpack float64.
 
 Two things a lockstep run hides can be added on purpose: a command latency (``delay_periods``: commands
-wait in a queue for that many extra control periods before ``node.on_command``, as over the bus where they
+wait in a queue for that many extra control periods before the node takes them, as over the bus where they
 arrive one or two periods late) and a session that starts while the virtual patient's arm is already
 moving (``activate_at_s``: the device stays compliant until then). Next to the session's telemetry the run
 keeps the simulator's ground truth per control period (``TRUTH``: what no sensor of the device shows).
@@ -198,13 +198,8 @@ def run(controller: str = "tpi", device: str | None = None, *, patient: str = "m
 def _truth_at(t: np.ndarray, truth_t: list[float], truth_v: list[tuple[float, ...]], width: int) -> np.ndarray:
     """The truth rows (len(t), width) at the recorded times: each t is the device time of a published
     state, the very float stored in ``truth_t``."""
-    if not len(t):
-        return np.zeros((0, width))
-    times = np.asarray(truth_t)
-    index = np.searchsorted(times, t)
-    if np.any(index >= len(times)) or np.any(times[np.minimum(index, len(times) - 1)] != t):
-        raise AssertionError("a recorded time is not the time of a published state")
-    return np.asarray(truth_v, dtype=float).reshape(len(times), width)[index]
+    at = dict(zip(truth_t, truth_v))
+    return np.array([at[x] for x in t], dtype=float).reshape(len(t), width)
 
 
 def _collect(batch, rows_t, rows) -> None:

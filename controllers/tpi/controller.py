@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import NamedTuple
 from functools import cached_property
+from typing import NamedTuple
 
 from ..musculoskeletal.elbow import (
     FOREARM_COM_FRACTION,

@@ -53,7 +53,8 @@ def tpi_stiffness(tpi, K_d, human_stiffness, sigma_min: float, k_max: float):
     human_stiffness = alpha * tau_h_hat / tau_ref + beta (N m/rad), the elbow model's map applied to the
     estimated human torque. All stiffnesses in N m/rad.
     """
-    if isinstance(tpi, (int, float)) and isinstance(K_d, (int, float)) and isinstance(human_stiffness, (int, float)):
+    scalar = (int, float)
+    if isinstance(tpi, scalar) and isinstance(K_d, scalar) and isinstance(human_stiffness, scalar):
         return min(max(sigma_min + (1.0 - tpi) * (K_d - tpi * human_stiffness), sigma_min), k_max)
     k = sigma_min + (1.0 - np.asarray(tpi, dtype=float)) * (np.asarray(K_d, dtype=float) - np.asarray(tpi) * human_stiffness)
     out = np.clip(k, sigma_min, k_max)

@@ -35,7 +35,6 @@ last activation (in every status); ``last_command_seq`` is -1 until a command wa
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from collections import Counter
@@ -367,8 +366,7 @@ class DeviceNode:
                 self.timing.judge(applied, self._seq - 1)  # did the answer to the previous state make it?
 
         measurement = self.model.measure()
-        if not math.isfinite(sum(measurement.q) + sum(measurement.qd)) and not (
-                all_finite(measurement.q) and all_finite(measurement.qd)):  # one expression when all is well
+        if not all_finite(measurement.q, measurement.qd):
             self.stats["non_finite"] += 1
             self._fault("model produced a non-finite measurement")
         else:
@@ -378,7 +376,7 @@ class DeviceNode:
                         self._fault(f"over-speed: joint {self.info.joint_names[i]} at {qd:.2f} rad/s "
                                     f"(limit {limit:.2f} rad/s)")
                         break
-            t = self._tick / self.physics_rate_hz
+            t = self.t
             seq = self._seq
             with self._lock:  # one consistent snapshot of the lifecycle fields
                 status, reason, last_seq, missed = self._status, self._reason, self._last_seq, self._missed

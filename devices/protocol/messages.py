@@ -36,15 +36,15 @@ AssistanceMode = Literal["patient_in_charge", "cooperation", "robot_in_charge"]
 ForcedMode = Literal["auto", "patient_in_charge", "cooperation", "robot_in_charge"]
 
 
-def all_finite(values: list[float]) -> bool:
-    """True when no value is NaN or infinite: one C loop (the sum) in the common case; a sum that is not
-    finite (a NaN, an inf, or finite values that overflow it) looks at each value."""
-    return math.isfinite(sum(values)) or all(math.isfinite(value) for value in values)
+def all_finite(*sequences: list[float]) -> bool:
+    """True when no value of any sequence is NaN or infinite: one C loop per sequence (its sum) in the common
+    case; a total that is not finite (a NaN, an inf, or finite values that overflow it) looks at each value."""
+    return math.isfinite(sum(map(sum, sequences))) or all(math.isfinite(v) for values in sequences for v in values)
 
 
 def _finite(**fields: list[float]) -> None:
-    """ValueError naming the first field that holds a NaN or an infinity. Callers first try the sum of all
-    the fields' sums (one expression; finite in the common case) and call this only when it is not."""
+    """ValueError naming the first field that holds a NaN or an infinity (callers ask ``all_finite`` first:
+    it is the cheap check, this one names the field)."""
     for name, values in fields.items():
         if not all_finite(values):
             raise ValueError(f"{name} holds a non-finite value")
@@ -121,11 +121,10 @@ class DeviceState(Message, frozen=True, kw_only=True, tag="device_state"):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if len(self.qd) != len(self.q):
-            _same_length(len(self.q), qd=self.qd)
+        _same_length(len(self.q), qd=self.qd)
         if not math.isfinite(self.t):
             raise ValueError("t is not finite")
-        if not math.isfinite(sum(self.q) + sum(self.qd)):
+        if not all_finite(self.q, self.qd):
             _finite(q=self.q, qd=self.qd)
 
 
@@ -161,9 +160,8 @@ class ReferenceState(Message, frozen=True, kw_only=True, tag="reference_state"):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if len(self.qd) != len(self.q):
-            _same_length(len(self.q), qd=self.qd)
-        if not math.isfinite(sum(self.q) + sum(self.qd)):
+        _same_length(len(self.q), qd=self.qd)
+        if not all_finite(self.q, self.qd):
             _finite(q=self.q, qd=self.qd)
 
 
@@ -185,7 +183,7 @@ class Command(Message, frozen=True, kw_only=True, tag="command"):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not math.isfinite(sum(self.motor_torque) + sum(self.stiffness) + sum(self.position)):
+        if not all_finite(self.motor_torque, self.stiffness, self.position):
             _finite(motor_torque=self.motor_torque, stiffness=self.stiffness, position=self.position)
 
 

@@ -12,16 +12,28 @@ from benchmarks.stack import ROOT, Stack, start_stack
 
 
 
-@pytest.fixture(scope="package")  # gone before the fault and validation tests run
-def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
+def _platform(tmp_path_factory: pytest.TempPathFactory, name: str, devices: tuple[str, ...] = ("pvsed-1",),
+              ready_s: float = 30.0) -> Iterator[Stack]:
+    """The launcher's platform with the built dashboard, its devices ready; it must stop cleanly."""
     if not (ROOT / "frontend" / "dist" / "index.html").exists():
         pytest.fail("the dashboard is not built: run `make frontend` (make test builds it)", pytrace=False)
-    running = start_stack(tmp_path_factory.mktemp("e2e"))
+    running = start_stack(tmp_path_factory.mktemp(name), devices=devices)
     try:
-        running.wait_devices_ready()
+        running.wait_devices_ready(ready_s)
         yield running
     finally:
         assert running.stop() == 0, running.log()
+
+
+@pytest.fixture(scope="package")  # gone before the fault and validation tests run
+def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
+    yield from _platform(tmp_path_factory, "e2e")
+
+
+@pytest.fixture(scope="module")  # each module that uses it has its own, stopped before the next module's starts
+def stack_2dof(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
+    """The two 2-DOF simulators with their runtimes."""
+    yield from _platform(tmp_path_factory, "e2e-2dof", ("end-effector-1", "cable-arm-1"), 60.0)
 
 
 @pytest.fixture(scope="package")  # gone before the fault and validation tests run

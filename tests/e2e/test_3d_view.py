@@ -23,7 +23,7 @@ import pytest
 from playwright.sync_api import Page
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
-from benchmarks.stack import Stack, start_stack
+from benchmarks.stack import Stack
 from devices.sim.cable_arm import kinematics as cable_kinematics
 from devices.sim.end_effector import kinematics as end_effector_kinematics
 from devices.sim.kinds import nominal_info
@@ -38,18 +38,6 @@ CASES = {  # controller → device, device kind
 MODES = ("patient in charge", "cooperation", "robot in charge")
 ENDED = ("stopped", "faulted", "interrupted")
 SHOT_MS = 60_000  # a screenshot of software-rendered WebGL on a busy 2-core machine
-
-
-@pytest.fixture(scope="module")
-def stack_2dof(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
-    if not (Path(__file__).resolve().parents[2] / "frontend" / "dist" / "index.html").exists():
-        pytest.fail("the dashboard is not built: run `make frontend` (make test builds it)", pytrace=False)
-    running = start_stack(tmp_path_factory.mktemp("e2e-3d"), devices=("end-effector-1", "cable-arm-1"))
-    try:
-        running.wait_devices_ready(60)
-        yield running
-    finally:
-        assert running.stop() == 0, running.log()
 
 
 @pytest.fixture(scope="module")

@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-from benchmarks.stack import Stack, start_stack
+from benchmarks.stack import Stack
 from tests.e2e.helpers import choose_patient_and_device, sign_in, wait_for
 
 pytestmark = pytest.mark.e2e
@@ -33,20 +32,6 @@ CASES = {
         r"-?\d+\.\d mm",  # handle error in millimetres
     ),
 }
-
-
-@pytest.fixture(scope="module")
-def stack_2dof(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
-    """The two 2-DOF simulators with their runtimes (module scope: stopped before the next module's stack)."""
-    if not (Path(__file__).resolve().parents[2] / "frontend" / "dist" / "index.html").exists():
-        pytest.fail("the dashboard is not built: run `make frontend` (make test builds it)", pytrace=False)
-    running = start_stack(tmp_path_factory.mktemp("e2e-2dof"), devices=("end-effector-1", "cable-arm-1"))
-    try:
-        running.wait_devices_ready(60)
-        yield running
-    finally:
-        assert running.stop() == 0, running.log()
-
 
 
 @pytest.mark.parametrize("controller", list(CASES))

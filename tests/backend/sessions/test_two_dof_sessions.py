@@ -53,7 +53,7 @@ def _start_both(client, patient: int, attempts: int = 2) -> dict[str, int]:
     starved that a runtime misses its period — seen at start-up on a loaded 2-core machine, with every
     control process real-time. That attempt is stopped, the devices are reset and the pair starts again;
     any other end of a session, or a second watchdog stop, fails the test."""
-    for attempt in range(1, attempts + 1):
+    for _ in range(attempts):
         sessions = {}
         for device, controller in DEVICES.items():
             response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device,
@@ -68,14 +68,13 @@ def _start_both(client, patient: int, attempts: int = 2) -> dict[str, int]:
                 ended[session_id] = (state, client.get(f"/api/v1/sessions/{session_id}/events").json())
         if not ended:
             return sessions
-        watchdog_only = all(any(e["kind"] == "watchdog" for e in events) for _, events in ended.values())
-        assert watchdog_only and attempt < attempts, ended
+        assert all(any(e["kind"] == "watchdog" for e in events) for _, events in ended.values()), ended
         for session_id in sessions.values():
             client.post(f"/api/v1/sessions/{session_id}/stop")
         for device in DEVICES:
             wait_for(lambda: client.post(f"/api/v1/devices/{device}/reset").status_code == 200, 10,
                      f"{device} reset")
-    raise AssertionError("unreachable")
+    raise AssertionError(f"the device's watchdog ended a session in each of {attempts} attempts: {ended}")
 
 
 def test_both_2dof_laws_run_side_by_side(stack: Stack):
