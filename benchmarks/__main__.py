@@ -6,6 +6,8 @@ import argparse
 import json
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -120,6 +122,23 @@ SECTIONS = {"simulators_lockstep": _simulators_lockstep, "simulators_paced": _si
             "session_list": _session_list, "live_dashboard": _live_dashboard, "first_paint": _first_paint}
 
 
+def interpreter() -> dict:
+    """The Python the numbers were measured on: a build on a shared libpython runs the same loop with about a
+    fifth more instructions than a static one (the Makefile prefers the distribution's)."""
+    return {"version": platform.python_version(), "implementation": platform.python_implementation(),
+            "executable": sys.executable, "base_prefix": sys.base_prefix,
+            "shared_libpython": "libpython" in _linked_libraries(sys.executable)}
+
+
+def _linked_libraries(executable: str) -> str:
+    """What the executable links dynamically (``ldd``), "" where that cannot be read."""
+    try:
+        return subprocess.run(["ldd", os.path.realpath(executable)], capture_output=True, text=True,
+                              timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks")
     parser.add_argument("--quick", action="store_true", help="shorter runs (a smoke test of the benchmarks)")
@@ -131,7 +150,7 @@ def main() -> int:
     if unknown:
         parser.error(f"unknown section(s) {', '.join(unknown)}; choose from {', '.join(SECTIONS)}")
     report: dict = {"when": time.strftime("%Y-%m-%dT%H:%M:%S"), "machine": platform.platform(),
-                    "cpus": os.cpu_count(), "results": {}}
+                    "cpus": os.cpu_count(), "interpreter": interpreter(), "results": {}}
     for name in names:
         report["results"][name] = SECTIONS[name](args.quick)
 
