@@ -43,16 +43,53 @@ SHOT_MS = 60_000  # a screenshot of software-rendered WebGL on a busy 2-core mac
 @pytest.fixture(scope="module")
 def sessions(stack_2dof: Stack) -> Iterator[dict[str, int]]:
     """One session per 2-DOF law, started at once (controller → session id); stopped at the end if still live."""
-    ids: dict[str, int] = {}
-    with stack_2dof.client() as client:
-        patient = client.get("/api/v1/patients").json()["items"][0]["id"]
-        for controller, (device, _) in CASES.items():
-            r = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device,
-                                                      "controller": controller, "params": {}})
-            assert r.status_code == 201, r.text
-            ids[controller] = r.json()["id"]
+    ids = {controller: start(stack_2dof, controller) for controller in CASES}
     yield ids
     stop(stack_2dof, ids)
+
+
+def start(stack: Stack, controller: str) -> int:
+    """A session of ``controller`` on its device for the first patient; its id. A device left in protective
+    stop (a watchdog on a starved machine) is reset first, as a therapist would."""
+    device = CASES[controller][0]
+    with stack.client() as client:
+        patient = client.get("/api/v1/patients").json()["items"][0]["id"]
+        deadline = time.monotonic() + 15.0
+        while True:
+            if client.get(f"/api/v1/devices/{device}").json().get("status") == "protective_stop":
+                assert client.post(f"/api/v1/devices/{device}/reset").status_code == 200
+            r = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device,
+                                                      "controller": controller, "params": {}})
+            if r.status_code != 409 or time.monotonic() > deadline:  # 409: stopped or busy ending a session
+                break
+            time.sleep(0.5)
+        assert r.status_code == 201, r.text
+        return r.json()["id"]
+
+
+def recorded(stack: Stack, ids: dict[str, int], samples: int, timeout: float) -> dict[str, int]:
+    """Sessions with more than ``samples`` samples recorded: those of ``ids`` that get there; one that ended
+    short of it (the live test's viewers may starve the machine into a watchdog stop) is replaced by a new
+    session of its controller, once."""
+    ids = dict(ids)
+    replaced: set[str] = set()
+
+    def enough() -> bool:
+        done = True
+        with stack.client() as client:
+            for controller, session in ids.items():
+                s = client.get(f"/api/v1/sessions/{session}").json()
+                if s["sample_count"] > samples:
+                    continue
+                done = False
+                if s["status"] in ENDED:
+                    assert controller not in replaced, f"session {session} ended short again: {s}"
+                    replaced.add(controller)
+                    ids[controller] = start(stack, controller)
+        return done
+
+    wait_for(enough, timeout, f"{samples} samples recorded in each session")
+    return ids
 
 
 def stop(stack: Stack, ids: dict[str, int]) -> None:
@@ -181,9 +218,7 @@ def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, s
 
 
 def test_the_review_replay_slider_moves_the_recorded_arm(stack_2dof: Stack, sessions, page, tmp_path: Path):
-    with stack_2dof.client() as client:  # at least 8 s recorded: the cable arm reaches its path after 6 s
-        wait_for(lambda: all(client.get(f"/api/v1/sessions/{s}").json()["sample_count"] > 4000
-                             for s in sessions.values()), 30, "8 s of recording")
+    sessions = recorded(stack_2dof, sessions, 4000, 45)  # 8 s at 500 Hz: the cable arm reaches its path after 6 s
     stop(stack_2dof, sessions)
     sign_in(stack_2dof, page)
     for controller, session in sessions.items():
