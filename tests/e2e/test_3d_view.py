@@ -118,7 +118,7 @@ def viewer_of(page):
 def current(where):
     """A page's viser frame as it is now (the page may have put a new iframe in since), or a frame as given."""
     if isinstance(where, Page):
-        return where.get_by_test_id("viewer-frame").element_handle(timeout=10_000).content_frame()
+        return where.get_by_test_id("viewer-frame").element_handle(timeout=30_000).content_frame()
     return where
 
 
@@ -166,12 +166,12 @@ def test_two_live_2dof_sessions_each_viewer_follows_its_own(stack_2dof: Stack, s
     pages = {}
     try:
         for controller in CASES:  # one after the other: two viser clients starting at once starve the page
-            context = browser.new_context(viewport={"width": 1200, "height": 850})
+            context = browser.new_context(viewport={"width": 900, "height": 700})
             page = context.new_page()
             sign_in(stack_2dof, page)
             page.goto(f"{stack_2dof.url}/sessions/{sessions[controller]}")
             # software WebGL costs per pixel: half the frame's usual height shows the same scene
-            page.add_style_tag(content=".viewer-frame { height: 300px !important; }")
+            page.add_style_tag(content=".viewer-frame { height: 240px !important; }")
             pages[controller] = page
             try:
                 viewer_of(page)
