@@ -18,5 +18,5 @@ COPY alembic.ini ./
 # editable: alembic.ini and migrations/ are found next to the packages, as in a checkout
 RUN pip install --no-cache-dir -e .
 COPY --from=frontend /src/frontend/dist /app/frontend/dist
-ENV REHAB_DATA_DIR=/data REHAB_FRONTEND_DIST=/app/frontend/dist PYTHONUNBUFFERED=1
+ENV REHAB_DATA_DIR=/data REHAB_FRONTEND_DIST=/app/frontend/dist PYTHONUNBUFFERED=1 OPENBLAS_NUM_THREADS=1
 VOLUME /data

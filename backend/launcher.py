@@ -119,6 +119,8 @@ def main() -> int:
     t0 = time.monotonic()
     banner = prepare(settings)
     env = {**os.environ, "REHAB_AUTO_MIGRATE": "false", "PYTHONUNBUFFERED": "1"}
+    # the laws' matrices are tiny: threaded BLAS gains nothing, and its idle workers spin after start-up
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     children = children_for(settings)
     stopping = False
 
