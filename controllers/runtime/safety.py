@@ -101,12 +101,12 @@ class Supervisor:
         if last is None or len(last) != len(values):
             self._last[name] = list(values)
             return values, False
-        out = [p - s if v < p - s else (p + s if v > p + s else v) for v, p, s in zip(values, last, steps)]
+        out = [min(max(v, p - s), p + s) for v, p, s in zip(values, last, steps)]
         self._last[name] = out
         return out, out != values
 
     def _saturate(self, values: list[float], low: list[float], high: list[float]) -> list[float]:
-        out = [lo if v < lo else (hi if v > hi else v) for v, lo, hi in zip(values, low, high)]
+        out = [min(max(v, lo), hi) for v, lo, hi in zip(values, low, high)]
         if out != list(values):
             self.saturations += 1
         return out

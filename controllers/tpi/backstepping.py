@@ -62,6 +62,15 @@ class BacksteppingLimits:
     sharpness: float = 5.0
 
 
+_LOG_2 = math.log(2.0)
+
+
+def _logcosh(y: float) -> float:
+    """ln cosh y without overflow."""
+    a = abs(y)
+    return a + math.log1p(math.exp(-2.0 * a)) - _LOG_2
+
+
 def soft_clip(x: float, limit: float, sharpness: float = 5.0) -> tuple[float, float, float]:
     """Smooth saturation s(x) = ln(cosh b(x + L) / cosh b(x - L)) / (2b), b = sharpness / L, and s', s''.
 
@@ -73,9 +82,7 @@ def soft_clip(x: float, limit: float, sharpness: float = 5.0) -> tuple[float, fl
     b = sharpness / limit
     yp, ym = b * (x + limit), b * (x - limit)
     tp, tm = math.tanh(yp), math.tanh(ym)
-    # ln cosh y = |y| + ln(1 + e^(-2|y|)) - ln 2 without overflow; the ln 2 cancels in the difference
-    ap, am = abs(yp), abs(ym)
-    value = (ap + math.log1p(math.exp(-2.0 * ap)) - am - math.log1p(math.exp(-2.0 * am))) / (2.0 * b)
+    value = (_logcosh(yp) - _logcosh(ym)) / (2.0 * b)
     return value, 0.5 * (tp - tm), 0.5 * b * ((1.0 - tp * tp) - (1.0 - tm * tm))
 
 
@@ -167,6 +174,5 @@ def backstepping_control(plant: PvsedPlant, gains: BacksteppingGains, K: float, 
     gam = z4d - z4
 
     tau_1 = J1 * (dz4d + k4 * gam + ups) + B1 * z4 + spring
-    limit = lim.motor_torque
-    sat = -limit if tau_1 < -limit else (limit if tau_1 > limit else tau_1)
+    sat = min(max(tau_1, -lim.motor_torque), lim.motor_torque)
     return BacksteppingResult(sat, e, delta, ups, gam, z3d, demand, tau_1)

@@ -55,8 +55,7 @@ def tpi_stiffness(tpi, K_d, human_stiffness, sigma_min: float, k_max: float):
     """
     scalar = (int, float)
     if isinstance(tpi, scalar) and isinstance(K_d, scalar) and isinstance(human_stiffness, scalar):
-        k = sigma_min + (1.0 - tpi) * (K_d - tpi * human_stiffness)
-        return sigma_min if k < sigma_min else (k_max if k > k_max else k)  # sigma_min < k_max (the schema)
+        return min(max(sigma_min + (1.0 - tpi) * (K_d - tpi * human_stiffness), sigma_min), k_max)
     k = sigma_min + (1.0 - np.asarray(tpi, dtype=float)) * (np.asarray(K_d, dtype=float) - np.asarray(tpi) * human_stiffness)
     out = np.clip(k, sigma_min, k_max)
     return float(out) if out.ndim == 0 else out
@@ -75,5 +74,4 @@ def derived_mode(tpi: float, patient_threshold: float = 0.9, robot_threshold: fl
 def rate_limit(current: float, target: float, max_rate: float, dt: float) -> float:
     """Move current toward target by at most max_rate * dt (units of current per second * s)."""
     step = max_rate * dt
-    move = target - current
-    return current + (-step if move < -step else (step if move > step else move))
+    return current + min(max(target - current, -step), step)

@@ -432,17 +432,17 @@ class DeviceNode:
         torque = [0.0] * self.dof
         if command.motor_torque:
             for i, (value, limit) in enumerate(zip(command.motor_torque, d.torque_max)):
-                torque[i] = -limit if value < -limit else (limit if value > limit else value)
+                torque[i] = min(max(value, -limit), limit)
                 saturated |= torque[i] != value
         stiffness = list(d.stiffness_min)
         if command.stiffness and d.stiffness_min:
             for i, (value, lo, hi) in enumerate(zip(command.stiffness, d.stiffness_min, d.stiffness_max)):
-                stiffness[i] = lo if value < lo else (hi if value > hi else value)
+                stiffness[i] = min(max(value, lo), hi)
                 saturated |= stiffness[i] != value
         position: list[float] = []
         if command.position:
             for value, lo, hi in zip(command.position, d.joint_min, d.joint_max):
-                position.append(lo if value < lo else (hi if value > hi else value))
+                position.append(min(max(value, lo), hi))
                 saturated |= position[-1] != value
         if saturated:
             self.stats["saturated"] += 1

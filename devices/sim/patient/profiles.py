@@ -107,8 +107,7 @@ def participation(plan: Schedule, t: float) -> float:
 def fatigue_step(imp: Impairment, fatigue: float, effort: float, dt: float) -> float:
     """dF/dt = −fatigue_rate·effort + recovery_rate·(1 − F), F kept in [fatigue_floor, 1]."""
     fatigue = fatigue + dt * (-imp.fatigue_rate * effort + imp.recovery_rate * (1.0 - fatigue))
-    floor = imp.fatigue_floor
-    return floor if fatigue < floor else (1.0 if fatigue > 1.0 else fatigue)
+    return min(max(fatigue, imp.fatigue_floor), 1.0)
 
 
 def tremor_torque(imp: Impairment, t: float, phase: float) -> float:

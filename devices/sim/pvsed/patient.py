@@ -348,7 +348,7 @@ def affected_step(params: PatientParams, state: AffectedState, t: float, theta_j
     th_i, w_i, a_i = curl_reference_scalar(params.task, t - arm.delay_s)
     drive = (subject.forearm_inertia * a_i + subject.forearm_gravity * math.sin(theta_j)
              + arm.kp * (th_i - theta_j) + arm.kd * (w_i - omega_j))
-    drive = -arm.tau_ext_max if drive < -arm.tau_ext_max else (arm.tau_flex_max if drive > arm.tau_flex_max else drive)
+    drive = min(max(drive, -arm.tau_ext_max), arm.tau_flex_max)
     strength = (1.0 - arm.impairment) * state.fatigue * participation(arm.schedule, t if session_time is None else session_time)
     voluntary = strength * drive
     tremor = tremor_torque(arm, t, state.tremor_phase)

@@ -62,8 +62,7 @@ L_P_MAX = (-STIFFNESS_B + math.sqrt(STIFFNESS_B**2 + 4.0 * STIFFNESS_A * (STIFFN
 
 def pivot_position(theta_2: float) -> float:
     """L_p(θ_2): pivot position, linear in θ_2, 0 … L_P_MAX (clamped to the screw's travel)."""
-    fraction = theta_2 / THETA2_MAX
-    fraction = 0.0 if fraction < 0.0 else (1.0 if fraction > 1.0 else fraction)
+    fraction = min(max(theta_2 / THETA2_MAX, 0.0), 1.0)
     return L_P_MAX * fraction
 
 
@@ -75,7 +74,7 @@ def stiffness_from_pivot(theta_2: float) -> float:
 
 def pivot_from_stiffness(stiffness: float) -> float:
     """Inverse of :func:`stiffness_from_pivot`: θ_2 (rad) for a stiffness, clamped to [K_min, K_max]."""
-    k = STIFFNESS_MIN if stiffness < STIFFNESS_MIN else (STIFFNESS_MAX if stiffness > STIFFNESS_MAX else stiffness)
+    k = min(max(stiffness, STIFFNESS_MIN), STIFFNESS_MAX)
     lp = (-STIFFNESS_B + math.sqrt(STIFFNESS_B**2 + 4.0 * STIFFNESS_A * (k - STIFFNESS_MIN))) / (2.0 * STIFFNESS_A)
     return THETA2_MAX * lp / L_P_MAX
 
@@ -212,9 +211,8 @@ def _pivot_step(p: PvsedParams, theta_2: float, target: float, dt: float) -> flo
     """Rate-limited first-order position loop of the VSA motor, exact for the linear part."""
     move = (target - theta_2) * (1.0 - math.exp(-p.pivot_bandwidth * dt))
     limit = p.pivot_speed_max * dt
-    move = -limit if move < -limit else (limit if move > limit else move)
-    new = theta_2 + move
-    return 0.0 if new < 0.0 else (THETA2_MAX if new > THETA2_MAX else new)
+    move = min(max(move, -limit), limit)
+    return min(max(theta_2 + move, 0.0), THETA2_MAX)
 
 
 def advance(params: PvsedParams, state: PvsedState, inputs: PvsedInputs, dt: float) -> PvsedState:
@@ -230,8 +228,7 @@ def advance(params: PvsedParams, state: PvsedState, inputs: PvsedInputs, dt: flo
     if target != theta_2:  # the pivot rests on its set-point most of the time: no move to compute then
         theta_2 = _pivot_step(p, theta_2, target, dt)
     k = stiffness_from_pivot(theta_2)
-    tau_1, torque_max = inputs.motor_torque, p.torque_max
-    tau_1 = -torque_max if tau_1 < -torque_max else (torque_max if tau_1 > torque_max else tau_1)
+    tau_1 = min(max(inputs.motor_torque, -p.torque_max), p.torque_max)
     tau_ext = inputs.human_torque + inputs.load_torque
     inv_jj, inv_j1, b_j, b_1, grav = 1.0 / p.J_j, 1.0 / p.J_1, p.B_j, p.B_1, p.gravity_torque
     d_max, j_min, j_max = p.deflection_max, p.joint_min, p.joint_max

@@ -125,10 +125,10 @@ def advance(params: SimParams, state: SimState, actuation: Actuation, dt: float,
         imu_ref = imu_step(params.imu, state.imu_ref, t, ref[0], ref[1], rng)
     else:
         imu_ref = state.imu_ref
-    torque_max, motor = params.plant.torque_max, actuation.motor_torque
+    torque_max = params.plant.torque_max
     return SimState(t=t, plant=plant, affected=affected, imu_arm=imu_arm, imu_ref=imu_ref,
                     human_torque=human.human_torque,
-                    motor_torque=-torque_max if motor < -torque_max else (torque_max if motor > torque_max else motor),
+                    motor_torque=min(max(actuation.motor_torque, -torque_max), torque_max),
                     session_t0=state.session_t0)
 
 
