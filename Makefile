@@ -2,7 +2,7 @@
 # The interpreter the venv is made from: the distribution's /usr/bin/python3 when it is 3.11 or newer and
 # can make a venv, else python3 on PATH (`make PYTHON=...` picks another). Debian's is linked statically
 # against libpython; a build on a shared libpython (pyenv's --enable-shared, say) runs the control loop with
-# about a fifth more instructions per tick (benchmarks/closed_loop.py reports the interpreter it ran on).
+# about a fifth more instructions per tick (the benchmark report names the interpreter it ran on).
 PYTHON ?= $(shell /usr/bin/python3 -c 'import sys, ensurepip; sys.exit(sys.version_info < (3, 11))' 2>/dev/null \
 	&& echo /usr/bin/python3 || echo python3)
 VENV := .venv
