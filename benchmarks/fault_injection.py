@@ -37,7 +37,7 @@ from typing import Any
 import zenoh
 from sqlalchemy import create_engine, text
 
-from benchmarks.stack import Stack, start_stack
+from benchmarks.stack import Stack, start_session, start_stack
 from controllers.runtime.spool import Spool
 from devices.protocol import DeviceState, RuntimeReply, RuntimeRequest, SessionEvent, decode, encode, keys
 from devices.protocol.bus import open_session
@@ -131,28 +131,15 @@ def _device(client, device_id: str) -> dict:
 
 
 def _ready(client, device_id: str) -> None:
-    """The device online, its runtime online, and out of any latched stop."""
+    """The device online and its runtime online."""
     wait_for(lambda: (d := _device(client, device_id))["online"] and d["runtime_online"], 30, f"{device_id} online")
-    if _device(client, device_id)["status"] in ("protective_stop", "estop"):
-        response = client.post(f"/api/v1/devices/{device_id}/reset")
-        if response.status_code != 200:
-            raise ScenarioError(f"reset of {device_id} refused: {response.text}")
 
 
-def _start_session(client, device_id: str, supervision: str = "remote", attempts: int = 3) -> str:
-    patient = client.get("/api/v1/patients").json()["items"][0]["id"]
-    for attempt in range(1, attempts + 1):
-        _ready(client, device_id)
-        response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device_id,
-                                                         "controller": "tpi", "params": {},
-                                                         "supervision": supervision})
-        if response.status_code == 201:
-            break
-        # a stop the device latched after _ready looked (its watchdog, once the previous session's commands
-        # stopped): what a therapist does too — reset it and start again
-        if not (response.status_code == 409 and "reset it" in response.text and attempt < attempts):
-            raise ScenarioError(f"session on {device_id} not started: {response.status_code} {response.text}")
-        time.sleep(0.5)
+def _start_session(client, device_id: str, supervision: str = "remote") -> str:
+    _ready(client, device_id)
+    response = start_session(client, device_id, "tpi", supervision=supervision)
+    if response.status_code != 201:
+        raise ScenarioError(f"session on {device_id} not started: {response.status_code} {response.text}")
     session_id = str(response.json()["id"])
     wait_for(lambda: client.get(f"/api/v1/sessions/{session_id}").json()["sample_count"] > 500, 15,
              f"session {session_id} recording")

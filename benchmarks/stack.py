@@ -79,6 +79,25 @@ class Stack:
         return self.process.returncode
 
 
+def start_session(client: httpx.Client, device_id: str, controller: str, attempts: int = 3,
+                  **fields) -> httpx.Response:
+    """POST a session of ``controller`` on ``device_id`` for the demo clinic's first patient (``fields``: more
+    of the request, e.g. ``supervision``) and return the last response. A device in a latched stop is reset
+    first, and a start refused because the device latched one after that look (its watchdog, once the
+    previous session's commands stopped: "reset it") is reset and tried again, as a therapist would."""
+    patient = client.get("/api/v1/patients").json()["items"][0]["id"]
+    for attempt in range(attempts):
+        if attempt:
+            time.sleep(0.5)
+        if client.get(f"/api/v1/devices/{device_id}").json().get("status") in ("protective_stop", "estop"):
+            client.post(f"/api/v1/devices/{device_id}/reset")  # refused: the start below says why
+        response = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device_id,
+                                                         "controller": controller, "params": {}, **fields})
+        if not (response.status_code == 409 and "reset it" in response.text):
+            break
+    return response
+
+
 def start_stack(data_dir: Path, database_url: str = "", devices: tuple[str, ...] = ("pvsed-1",),
                 timeout: float = 60.0) -> Stack:
     data_dir.mkdir(parents=True, exist_ok=True)

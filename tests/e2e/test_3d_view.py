@@ -23,7 +23,7 @@ import pytest
 from playwright.sync_api import Page
 from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
-from benchmarks.stack import Stack
+from benchmarks.stack import Stack, start_session
 from devices.sim.cable_arm import kinematics as cable_kinematics
 from devices.sim.end_effector import kinematics as end_effector_kinematics
 from devices.sim.kinds import nominal_info
@@ -49,20 +49,9 @@ def sessions(stack_2dof: Stack) -> Iterator[dict[str, int]]:
 
 
 def start(stack: Stack, controller: str) -> int:
-    """A session of ``controller`` on its device for the first patient; its id. A device left in protective
-    stop (a watchdog on a starved machine) is reset first, as a therapist would."""
-    device = CASES[controller][0]
+    """A session of ``controller`` on its device (a latched stop reset first); its id."""
     with stack.client() as client:
-        patient = client.get("/api/v1/patients").json()["items"][0]["id"]
-        deadline = time.monotonic() + 15.0
-        while True:
-            if client.get(f"/api/v1/devices/{device}").json().get("status") == "protective_stop":
-                assert client.post(f"/api/v1/devices/{device}/reset").status_code == 200
-            r = client.post("/api/v1/sessions", json={"patient_id": patient, "device_id": device,
-                                                      "controller": controller, "params": {}})
-            if r.status_code != 409 or time.monotonic() > deadline:  # 409: stopped or busy ending a session
-                break
-            time.sleep(0.5)
+        r = start_session(client, CASES[controller][0], controller)
         assert r.status_code == 201, r.text
         return r.json()["id"]
 
