@@ -12,7 +12,12 @@ less than wall time would):
   side adds;
 - ``plain_numpy``: the smallest closed loop written plainly with numpy — a 2-DOF arm (mass matrix solve,
   semi-implicit Euler) under PD control, one 2×2 solve and a few small-array operations per tick, the same
-  number of ticks. Its real-time factor is what per-tick Python + numpy overhead alone allows on this machine.
+  number of ticks. Its real-time factor is what per-tick Python + numpy overhead alone allows on this machine;
+- ``plumbing_alone`` (PVSED cases): the very closed loop with the science replaced by constants — the plant
+  and virtual patient only advance the clock, the sensor model repeats its first reading, the TPI law repeats
+  its first output — while the device node, the messages, the session loop, the binding, the supervisor,
+  the sEMG synthesis and its conditioning run as usual. Its real-time factor is the most that any speed-up
+  of the simulator's physics and of the law could give with this node and session loop.
 
 What limits the speed, per case (``where_the_time_goes``, from a separate ``cProfile`` run of
 ``profile_s`` simulated seconds; the profiler inflates small calls, so the shares are indicative and the
@@ -27,6 +32,7 @@ from __future__ import annotations
 
 import cProfile
 import time
+from unittest import mock
 
 import numpy as np
 
@@ -58,6 +64,38 @@ def _simulator_alone(device: str, seconds: float, rate_hz: float) -> float:
         node.advance(1)
         node.accept_command(Command(device_id="bench-1", seq=i, state_seq=i, **hold))
     return time.process_time() - t0
+
+
+def _plumbing_alone(seconds: float, rate_hz: float) -> float:
+    """CPU time of the PVSED closed loop with its science replaced by constants (module docstring)."""
+    import controllers.tpi
+    import devices.sim.pvsed.device as pvsed_device
+
+    first: dict = {}
+
+    def clock_only(params, state, actuation, dt, rng):
+        return state._replace(t=state.t + dt)
+
+    def first_reading(params, state):
+        if "reading" not in first:
+            first["reading"] = observe(params, state)
+        return first["reading"]
+
+    def first_output(params, state, inputs, dt):
+        if "law" not in first:
+            first["law"] = law_step(params, state, inputs, dt)
+        return first["law"]
+
+    observe, law_step = pvsed_device.observe, controllers.tpi.step
+    with mock.patch.object(pvsed_device, "advance", clock_only), \
+            mock.patch.object(pvsed_device, "observe", first_reading), \
+            mock.patch.object(controllers.tpi, "step", first_output):
+        t0 = time.process_time()
+        record = simulate("tpi", "pvsed", patient="moderate", seconds=seconds, rate_hz=rate_hz)
+        elapsed = time.process_time() - t0
+    if record.fault or len(record.t) < seconds * rate_hz - 1:
+        raise RuntimeError(f"the plumbing-alone run ended early: {record.fault or len(record.t)}")
+    return elapsed
 
 
 def _plain_numpy(ticks: int, dt: float) -> float:
@@ -150,6 +188,12 @@ def run(seconds: float = 60.0, profile_s: float = 3.0) -> dict:
             "fault": record.fault or "none",
             "mean_abs_error_rad": [round(v, 4) for v in summary["mean_abs_error"]],
         }
+        if device == "pvsed":
+            plumbing = _plumbing_alone(seconds, rate)
+            results[f"{controller}_on_{device}_{rate:g}hz"].update({
+                "realtime_factor_plumbing_alone": round(seconds / plumbing, 1),
+                "science_us_per_tick": round((total - plumbing) / (seconds * rate) * 1e6, 1),
+            })
         if profile_s > 0:
             results[f"{controller}_on_{device}_{rate:g}hz"]["where_the_time_goes"] = _where_the_time_goes(
                 controller, device, rate, min(profile_s, seconds))

@@ -15,6 +15,8 @@ def test_short_run_reports_realtime_factors_baselines_and_where_the_time_goes():
                     "realtime_factor_plain_numpy"):
             assert math.isfinite(case[key]) and case[key] > 0, (name, key, case[key])
         assert case["fault"] == "none"
+        if "_on_pvsed_" in name:  # the same loop with its science replaced by constants ran to its end
+            assert math.isfinite(case["realtime_factor_plumbing_alone"]) and case["realtime_factor_plumbing_alone"] > 0
         assert isinstance(case["meets_goal"], bool)
         where = case["where_the_time_goes"]
         assert 99.0 <= sum(where["share_pct"].values()) <= 101.0
