@@ -1,6 +1,6 @@
-"""``python -m controllers.simulate``: one closed-loop session offline; recording to --out, JSON summary on
-stdout, progress on stderr. Exit status 0 when the session ran to its end, 1 when it faulted (the summary
-says why), 2 for a bad option or parameter (the message names it and its bound)."""
+"""``python -m controllers.simulate``: one closed-loop session offline; recording to --out, figure to --plot,
+JSON summary on stdout, progress on stderr. Exit status 0 when the session ran to its end, 1 when it faulted
+(the summary says why), 2 for a bad option or parameter (the message names it and its bound)."""
 
 from __future__ import annotations
 
@@ -41,6 +41,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--through-codec", action="store_true",
                    help="encode and decode every message as on the bus (slower; the same record)")
     p.add_argument("--out", type=Path, help="write the recording (CSV, docs/recording-format.md)")
+    p.add_argument("--plot", type=Path, metavar="FIG",
+                   help="draw the recording as one figure (PNG, SVG or PDF by the suffix)")
     p.add_argument("--progress-every", type=float, default=2.0, metavar="S",
                    help="wall-clock seconds between progress lines on stderr")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -90,6 +92,16 @@ def main(argv: list[str] | None = None) -> int:
             write_csv(stream, args.controller, record.t, record.series,
                       {**record.settings, "device_id": record.info.device_id, "fault": record.fault or "none"})
         summary["out"] = str(args.out)
+    if args.plot:
+        from .plot import save as save_plot  # matplotlib only when drawing
+
+        title = " · ".join((args.controller, device, args.patient, args.mode) + ((f"fault: {record.fault}",)
+                                                                               if record.fault else ()))
+        try:
+            summary["plot"] = str(save_plot(args.plot, args.controller, record.t, record.series, title))
+        except (RuntimeError, ValueError) as exc:  # no matplotlib, or a suffix it cannot write
+            print(f"error: --plot {args.plot}: {exc}", file=sys.stderr)
+            return 2
     print(json.dumps(rounded(summary), indent=2))
     return 1 if record.fault else 0
 

@@ -3,7 +3,7 @@
 Layout: ``#`` comment lines with ``key: value`` metadata, then a header of ``name [unit]`` cells in the
 order of ``devices.protocol.columns`` (``t`` first), then the rows. ``mode`` is written as the mode's name;
 a value that is not defined for the tick (NaN) is an empty cell. ``controllers.simulate --out`` writes it,
-the backend's export writes the same, and the replay adapter reads it.
+the backend's export writes the same, the replay adapter reads it, and :func:`read_csv` reads it back.
 """
 
 from __future__ import annotations
@@ -11,9 +11,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-from typing import IO, Any, Mapping, Sequence
+from typing import IO, Any, Iterable, Mapping, NamedTuple, Sequence
 
-from .columns import COLUMNS_BY_CONTROLLER, MODE, TIME, mode_name
+import numpy as np
+
+from .columns import COLUMNS_BY_CONTROLLER, MODE, MODE_CODES, TIME, mode_name
 
 FORMAT_VERSION = 1
 
@@ -69,11 +71,95 @@ def write_rows(stream: IO[str], controller: str, t: Sequence[float], series: Map
     return len(t)
 
 
+class RecordingError(ValueError):
+    """A file that is not a readable recording; the message names the line and what to fix."""
+
+
+class RecordingFile(NamedTuple):
+    """A recording read back: ``controller``, the ``#`` metadata (values JSON-decoded where they are JSON),
+    ``t`` (n,) s and ``series`` name → (n,) values in the header's order (``mode`` as codes, NaN for an
+    empty cell); ``units`` name → unit as the header states it."""
+
+    controller: str
+    metadata: dict[str, Any]
+    t: np.ndarray
+    series: dict[str, np.ndarray]
+    units: dict[str, str]
+
+
+def _metadata_value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def read_csv(lines: Iterable[str], source: str = "recording") -> RecordingFile:
+    """Read what :func:`write_csv` wrote (lines of text, e.g. an open file): the inverse, bit for bit.
+    Raises :class:`RecordingError` naming ``source`` and the line for anything else."""
+    metadata: dict[str, Any] = {}
+    names: list[str] | None = None
+    units: dict[str, str] = {}
+    rows: list[list[str]] = []
+    for number_, line in enumerate(lines, start=1):
+        if line.lstrip().startswith("#"):  # comments are read whole: metadata values may hold commas
+            text = line.lstrip()[1:].strip()
+            if text.startswith("rehab recording, format "):
+                metadata["format"] = _metadata_value(text.rsplit(" ", 1)[-1])
+                continue
+            key, colon, value = text.partition(":")
+            if colon and names is None:
+                metadata[key.strip()] = _metadata_value(value.strip())
+            continue
+        if not line.strip():
+            continue
+        row = next(csv.reader([line]))
+        if names is None:
+            names = []
+            for cell in row:
+                name, _, unit = cell.strip().partition(" [")
+                names.append(name)
+                units[name] = unit.rstrip("]") if unit else ""
+            if names[0] != TIME.name:
+                raise RecordingError(f"{source}: line {number_}: the header must start with "
+                                     f"'{TIME.name} [{TIME.unit}]', found {row[0]!r}")
+            continue
+        if len(row) != len(names):
+            raise RecordingError(f"{source}: line {number_}: {len(row)} fields, the header has {len(names)}")
+        rows.append(row)
+    if names is None:
+        raise RecordingError(f"{source}: no header line; is this a recording (docs/recording-format.md)?")
+    controller = str(metadata.pop("controller", ""))
+    if controller not in COLUMNS_BY_CONTROLLER:
+        raise RecordingError(f"{source}: '# controller:' names {controller or 'nothing'}; expected one of "
+                             f"{', '.join(COLUMNS_BY_CONTROLLER)}")
+    columns = list(zip(*rows)) if rows else [() for _ in names]
+
+    def number(text: str, name: str, k: int) -> float:
+        if not text:
+            return math.nan
+        if name == MODE.name:
+            if text in MODE_CODES:
+                return float(MODE_CODES[text])
+            raise RecordingError(f"{source}: data row {k + 1}: mode {text!r} is not one of {', '.join(MODE_CODES)}")
+        try:
+            return float(text)
+        except ValueError:
+            raise RecordingError(f"{source}: data row {k + 1}: column {name!r} is not a number: {text!r}") from None
+
+    data = {name: np.array([number(text.strip(), name, k) for k, text in enumerate(values)], dtype=float)
+            for name, values in zip(names, columns)}
+    t = data.pop(TIME.name)
+    units.pop(TIME.name)
+    return RecordingFile(controller=controller, metadata=metadata, t=t, series=data, units=units)
+
+
 _INTRO = """# Recording format
 
 One format for every session record: what `controllers.simulate --out` writes, what the backend's CSV
 export returns, and what the replay adapter (`python -m devices.adapters.replay`) plays back as a live
-device. Generated from `devices/protocol/columns.py` (`python -m devices.protocol.recording >
+device. `devices.protocol.recording.read_csv` reads any of them back bit for bit, and `python -m
+controllers.simulate.plot FILE.csv` draws one as a figure. Generated from `devices/protocol/columns.py` (`python -m devices.protocol.recording >
 docs/recording-format.md`; a test keeps this page equal to the code).
 
 ## File layout
