@@ -103,6 +103,9 @@ def test_a_session_streams_live_is_recorded_and_listed(stack: Stack):
         saved.write_text(export.text)
         replayable = load_csv(saved)  # the replay adapter plays it back as a live device
         assert replayable.dof == 1 and len(replayable.t) == recorded["sample_count"]
+        read_back = recording.read_csv(export.text.splitlines(keepends=True))  # and what draws it as a figure
+        assert read_back.controller == "tpi" and len(read_back.t) == recorded["sample_count"]
+        assert read_back.t[:3].tolist() == telemetry["t"][:3]
         # the summary, computed at the stop from the recording
         summary = wait_for(lambda: (r := client.get(f"/api/v1/sessions/{session['id']}/summary")).status_code == 200
                         and r.json(), 10, "the summary")
