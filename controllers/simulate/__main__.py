@@ -70,6 +70,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.duration <= 0:
         print("error: --duration must be positive (s)", file=sys.stderr)
         return 2
+    if args.plot:  # asked before the run: a long simulation must not end in a figure that cannot be written
+        from .plot import check_target  # matplotlib only when drawing
+
+        try:
+            check_target(args.plot)
+        except (ValueError, RuntimeError) as exc:  # a suffix matplotlib cannot write, or no matplotlib
+            print(f"error: --plot {args.plot}: {exc}", file=sys.stderr)
+            return 2
     try:
         params = dict(parse_assignment(text, REGISTRY[args.controller].params_schema,
                                        what=f"controller {args.controller!r}") for text in args.set)
@@ -93,15 +101,11 @@ def main(argv: list[str] | None = None) -> int:
                       {**record.settings, "device_id": record.info.device_id, "fault": record.fault or "none"})
         summary["out"] = str(args.out)
     if args.plot:
-        from .plot import save as save_plot  # matplotlib only when drawing
+        from .plot import save as save_plot
 
         title = " · ".join((args.controller, device, args.patient, args.mode) + ((f"fault: {record.fault}",)
                                                                                if record.fault else ()))
-        try:
-            summary["plot"] = str(save_plot(args.plot, args.controller, record.t, record.series, title))
-        except (RuntimeError, ValueError) as exc:  # no matplotlib, or a suffix it cannot write
-            print(f"error: --plot {args.plot}: {exc}", file=sys.stderr)
-            return 2
+        summary["plot"] = str(save_plot(args.plot, args.controller, record.t, record.series, title))
     print(json.dumps(rounded(summary), indent=2))
     return 1 if record.fault else 0
 

@@ -191,6 +191,18 @@ def draw(controller: str, t: np.ndarray, series: Mapping[str, np.ndarray], title
     return fig
 
 
+def check_target(path: str | Path) -> None:
+    """ValueError unless matplotlib can write a figure to ``path`` (by its suffix): asked before a run, so
+    that a long simulation does not end in a figure that cannot be written."""
+    plt = _pyplot()
+    suffix = Path(path).suffix.lstrip(".").lower()
+    formats = plt.figure().canvas.get_supported_filetypes()
+    plt.close("all")
+    if suffix not in formats:
+        raise ValueError(f"cannot write a figure as {suffix or 'a file without a suffix'!r}; name it .png, .svg "
+                         f"or .pdf (or one of {', '.join(sorted(formats))})")
+
+
 def save(path: str | Path, controller: str, t: np.ndarray, series: Mapping[str, np.ndarray], title: str = "",
          dpi: int = 110) -> Path:
     """Draw a recording and write the figure (PNG, SVG or PDF by the file's suffix); returns the path."""
@@ -221,6 +233,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.recording} holds no samples", file=sys.stderr)
         return 2
     out = args.out or args.recording.with_suffix(".png")
+    try:
+        check_target(out)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     meta = recording.metadata
     title = " · ".join(str(v) for v in (recording.controller, meta.get("device"), meta.get("patient"),
                                         meta.get("mode")) if v)

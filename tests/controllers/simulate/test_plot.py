@@ -113,3 +113,10 @@ def test_a_file_that_is_not_a_recording_is_refused_with_what_is_wrong(tmp_path):
     assert done.returncode == 2
     assert "line 1" in done.stderr and "t [s]" in done.stderr
     assert not (tmp_path / "notes.png").exists()
+
+
+def test_a_figure_format_matplotlib_cannot_write_is_refused_before_the_run(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["--duration", "1", "--quiet", "--out", str(out), "--plot", str(tmp_path / "run.xyz")]) == 2
+    assert "cannot write a figure as 'xyz'; name it .png, .svg or .pdf" in capsys.readouterr().err
+    assert not out.exists()  # refused before anything ran
