@@ -279,9 +279,14 @@ def backend_outage(stack: Stack, probe: BusProbe, seconds: float = OUTAGE_S,
                 entry["paused_after_loss_s"] = round(paused[0] - lost[0], 3) if paused and lost else None
                 if status["status"] == "paused":
                     entry["resumed"] = client.post(f"/api/v1/sessions/{session_id}/resume").status_code == 200
-            client.post(f"/api/v1/sessions/{session_id}/stop")
-            wait_for(lambda: [e["kind"] for e in client.get(f"/api/v1/sessions/{session_id}/events").json()][-1:]
-                     == ["stopped"], 15, "the recorded stop")
+            stop = client.post(f"/api/v1/sessions/{session_id}/stop")
+            try:
+                wait_for(lambda: [e["kind"] for e in client.get(f"/api/v1/sessions/{session_id}/events").json()][-1:]
+                         == ["stopped"], 15, "the recorded stop")
+            except ScenarioError as exc:  # say how the session ended instead, and what the stop was told
+                last = [f"{e['kind']}: {e['message']}" for e in client.get(f"/api/v1/sessions/{session_id}/events").json()[-3:]]
+                raise ScenarioError(f"{exc} of {device_id}'s session: the stop request answered {stop.status_code} "
+                                    f"{stop.text[:200]}; its last events: {last}") from None
             recorded = client.get(f"/api/v1/sessions/{session_id}").json()
             seqs = _stored_seqs(stack, session_id)
             spool_batches, spool_samples = _spool_rows(stack, device_id, session_id)
