@@ -284,7 +284,8 @@ def backend_outage(stack: Stack, probe: BusProbe, seconds: float = OUTAGE_S,
                 wait_for(lambda: [e["kind"] for e in client.get(f"/api/v1/sessions/{session_id}/events").json()][-1:]
                          == ["stopped"], 15, "the recorded stop")
             except ScenarioError as exc:  # say how the session ended instead, and what the stop was told
-                last = [f"{e['kind']}: {e['message']}" for e in client.get(f"/api/v1/sessions/{session_id}/events").json()[-3:]]
+                events = client.get(f"/api/v1/sessions/{session_id}/events").json()
+                last = [f"{e['kind']}: {e['message']}" for e in events[-3:]]
                 raise ScenarioError(f"{exc} of {device_id}'s session: the stop request answered {stop.status_code} "
                                     f"{stop.text[:200]}; its last events: {last}") from None
             recorded = client.get(f"/api/v1/sessions/{session_id}").json()

@@ -159,8 +159,9 @@ _INTRO = """# Recording format
 One format for every session record: what `controllers.simulate --out` writes, what the backend's CSV
 export returns, and what the replay adapter (`python -m devices.adapters.replay`) plays back as a live
 device. `devices.protocol.recording.read_csv` reads any of them back bit for bit, and `python -m
-controllers.simulate.plot FILE.csv` draws one as a figure. Generated from `devices/protocol/columns.py` (`python -m devices.protocol.recording >
-docs/recording-format.md`; a test keeps this page equal to the code).
+controllers.simulate.plot FILE.csv` draws one as a figure. Generated from `devices/protocol/columns.py`
+(`python -m devices.protocol.recording > docs/recording-format.md`; a test keeps this page equal to the
+code).
 
 ## File layout
 
