@@ -165,17 +165,22 @@ class RuntimeNode:
         if request is None:
             reply = SpoolReply(session_id="", batches=[], last_seq=-1, error="malformed spool request")
             return query.reply(query.key_expr, encode(reply))
+        # under the lock only where the records are: the control loop appends every telemetry batch under it
+        # and must not wait behind the disk reads and decoding of a backend catching up after an outage
         with self._spool_lock:
-            if self.spool is not None and request.session_id == self.spool.session_id:
-                reply = _spool_reply(self.spool, request)
-            elif Spool.exists(self.spool_dir, request.session_id):
-                spool = Spool(self.spool_dir, request.session_id)
-                try:
-                    reply = _spool_reply(spool, request)
-                finally:
-                    spool.close()
-            else:
+            current = self.spool if self.spool is not None and request.session_id == self.spool.session_id else None
+            where = current.locate(request.from_seq, request.max_batches, request.from_event_seq) if current else None
+        if where is None:
+            if not Spool.exists(self.spool_dir, request.session_id):
                 return  # another device's runtime holds it: stay silent, it answers
+            spool = Spool(self.spool_dir, request.session_id)  # an earlier session: nothing appends to it
+            try:
+                where = spool.locate(request.from_seq, request.max_batches, request.from_event_seq)
+            finally:
+                spool.close()
+        batches, events = where.read()
+        reply = SpoolReply(session_id=where.session_id, batches=batches, last_seq=where.last_seq, events=events,
+                           last_event_seq=where.last_event_seq)
         query.reply(query.key_expr, encode(reply))
 
     # --- loop --------------------------------------------------------------------------------------
@@ -524,9 +529,3 @@ class RuntimeNode:
             rate_limited=loop.supervisor.rate_limited if loop else 0,
             saturated=loop.supervisor.saturations if loop else 0, mvc=self.mvc,
         )
-
-
-def _spool_reply(spool: Spool, request: SpoolRequest) -> SpoolReply:
-    events = spool.events_from(request.from_event_seq) if request.from_event_seq >= 0 else []
-    return SpoolReply(session_id=spool.session_id, batches=spool.read_from(request.from_seq, request.max_batches),
-                      last_seq=spool.last_seq, events=events, last_event_seq=spool.last_event_seq)
