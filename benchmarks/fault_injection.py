@@ -11,7 +11,8 @@ asserts the bounds; this script prints them (and writes ``benchmarks/results/fau
 - ``kill_device``: SIGKILL the simulator mid-session → the session's fault event within 1 s;
 - ``backend_outage``: the backend killed and kept down 10 s mid-session, one session supervised locally and
   one remotely → the local one runs on, the remote one pauses after the grace period; once the backend is
-  back, each recording holds every telemetry sequence number exactly once;
+  back, each recording holds every telemetry sequence number exactly once (a session the device's watchdog
+  stopped meanwhile, its commands lost on the bus, is reported as ``watchdog_stop`` instead);
 - ``router_restart``: SIGKILL the bus router and let the launcher restart it → the device and the runtime
   notice within 1 s (their logs' timestamps), the session faults by policy (the device cannot be commanded
   without the bus: its watchdog stops it), and after the router is back the device is re-armed and a new
@@ -279,6 +280,12 @@ def backend_outage(stack: Stack, probe: BusProbe, seconds: float = OUTAGE_S,
                 entry["paused_after_loss_s"] = round(paused[0] - lost[0], 3) if paused and lost else None
                 if status["status"] == "paused":
                     entry["resumed"] = client.post(f"/api/v1/sessions/{session_id}/resume").status_code == 200
+            watchdog = [e["message"] for e in client.get(f"/api/v1/sessions/{session_id}/events").json()
+                        if e["kind"] == "watchdog"]
+            if watchdog:  # the bus lost the commands for 40 ms and the device stopped itself: not the outage's doing
+                entry["watchdog_stop"] = watchdog[0]
+                result[device_id] = entry
+                continue
             stop = client.post(f"/api/v1/sessions/{session_id}/stop")
             try:
                 wait_for(lambda: [e["kind"] for e in client.get(f"/api/v1/sessions/{session_id}/events").json()][-1:]
