@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from typing import IO, Any, Iterable, Mapping, NamedTuple, Sequence
 
 import numpy as np
@@ -72,7 +73,27 @@ def write_rows(stream: IO[str], controller: str, t: Sequence[float], series: Map
 
 
 class RecordingError(ValueError):
-    """A file that is not a readable recording; the message names the line and what to fix."""
+    """A file that is not a readable recording (or one a reader cannot use); the message says where and why."""
+
+
+# a header cell: ``name [unit]`` as written here, also ``name (unit)`` or a bare name from other tools
+_HEADER_CELL = re.compile(r"^(?P<name>[^\[\(]+?)\s*(?:[\[\(](?P<unit>[^\]\)]*)[\]\)])?$")
+
+
+def read_header(cells: Sequence[str], source: str, line: int) -> list[tuple[str, str | None]]:
+    """(name, unit) of each cell of a header row (the unit None where a cell gives none). Raises
+    :class:`RecordingError` naming ``source`` and ``line`` for a cell that is no column header or a name
+    that appears twice."""
+    columns: list[tuple[str, str | None]] = []
+    for cell in cells:
+        match = _HEADER_CELL.match(cell.strip())
+        if not match:
+            raise RecordingError(f"{source}: line {line}: cannot read column header {cell!r}")
+        name = match["name"].strip()
+        if any(name == seen for seen, _ in columns):
+            raise RecordingError(f"{source}: line {line}: column {name!r} appears twice")
+        columns.append((name, match["unit"]))
+    return columns
 
 
 class RecordingFile(NamedTuple):
@@ -115,11 +136,9 @@ def read_csv(lines: Iterable[str], source: str = "recording") -> RecordingFile:
             continue
         row = next(csv.reader([line]))
         if names is None:
-            names = []
-            for cell in row:
-                name, _, unit = cell.strip().partition(" [")
-                names.append(name)
-                units[name] = unit.rstrip("]") if unit else ""
+            columns = read_header(row, source, number_)
+            names = [name for name, _ in columns]
+            units = {name: (unit or "").strip() for name, unit in columns}
             if names[0] != TIME.name:
                 raise RecordingError(f"{source}: line {number_}: the header must start with "
                                      f"'{TIME.name} [{TIME.unit}]', found {row[0]!r}")

@@ -57,6 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from devices.protocol.columns import COLUMNS_BY_CONTROLLER, JOINTS_2DOF, TIME
+from devices.protocol.recording import RecordingError, read_header
 
 MAX_DOF = 2
 JOINT_NAMES: dict[int, list[str]] = {1: ["elbow"], 2: list(JOINTS_2DOF)}  # what the devices call their joints
@@ -88,12 +89,7 @@ def _used_units() -> dict[str, str]:
 
 UNITS = _used_units()
 
-_HEADER = re.compile(r"^(?P<name>[^\[\(]+?)\s*(?:[\[\(](?P<unit>[^\]\)]*)[\]\)])?$")
 _JOINT = re.compile(r"^q_(?P<i>\d+)$")
-
-
-class RecordingError(ValueError):
-    """A file that cannot be replayed; the message says where and why."""
 
 
 @dataclass(frozen=True)
@@ -142,13 +138,7 @@ def _unit_key(unit: str) -> str:
 
 def _header(path: str, line: int, row: list[str]) -> list[str]:
     names: list[str] = []
-    for cell in row:
-        match = _HEADER.match(cell.strip())
-        if not match:
-            raise RecordingError(f"{path}: line {line}: cannot read column header {cell!r}")
-        name, unit = match["name"].strip(), match["unit"]
-        if name in names:
-            raise RecordingError(f"{path}: line {line}: column {name!r} appears twice")
+    for name, unit in read_header(row, path, line):
         if unit is not None and name in UNITS and _unit_key(unit) != _unit_key(UNITS[name]):
             raise RecordingError(f"{path}: column {name!r} is in {unit.strip()!r}; the replay expects "
                                  f"{UNITS[name]!r} (devices.protocol.columns)")

@@ -47,3 +47,7 @@ def test_refusals_name_the_line_and_the_fault():
         read_csv(io.StringIO("# controller: tpi\n"))
     with pytest.raises(RecordingError, match=r"line 1: the header must start with 't \[s\]'"):
         read_csv(io.StringIO("q_0 [rad],t [s]\n"))
+    with pytest.raises(RecordingError, match=r"line 2: column 'q_0' appears twice"):
+        read_csv(io.StringIO("# controller: tpi\nt [s],q_0 [rad],q_0 [rad]\n"))
+    with pytest.raises(RecordingError, match=r"line 1: cannot read column header '\[rad\]'"):
+        read_csv(io.StringIO("t [s],[rad]\n"))
