@@ -135,9 +135,6 @@ class Spool:
         return SpoolSlice(self.session_id, (t.path, t.key, t.locate(from_seq, max_batches)), (e.path, e.key, events),
                           self.last_seq, self.last_event_seq)
 
-    def events_from(self, from_seq: int) -> list[SessionEvent]:
-        return self._events.read_from(from_seq, len(self._events.offsets))
-
     def close(self) -> None:
         self._telemetry.close()
         self._events.close()

@@ -27,7 +27,7 @@ from typing import Mapping
 
 import numpy as np
 
-from devices.protocol.columns import COLUMNS_BY_CONTROLLER, MODE, MODE_CODES
+from devices.protocol.columns import COLUMNS_BY_CONTROLLER, MODE, mode_name, units as column_units
 from devices.protocol.recording import RecordingError, read_csv
 
 # the dashboard's mode colours (frontend/src/modes.ts), so that a figure and the live view agree
@@ -58,14 +58,9 @@ def _joints(series: Mapping[str, np.ndarray]) -> list[int]:
     return [i for i in range(8) if _has(series, f"q_{i}")]
 
 
-def _units(controller: str) -> dict[str, str]:
-    return {column.name: column.unit for column in COLUMNS_BY_CONTROLLER[controller]}
-
-
 def mode_spans(t: np.ndarray, codes: np.ndarray) -> list[tuple[float, float, str]]:
     """(start s, end s, mode name) of each stretch of one recorded mode; NaN (no mode yet) gives no span.
     A span ends where the next starts (the last at the last sample)."""
-    names = {code: name for name, code in MODE_CODES.items()}
     spans: list[tuple[float, float, str]] = []
     if len(t) == 0:
         return spans
@@ -73,9 +68,9 @@ def mode_spans(t: np.ndarray, codes: np.ndarray) -> list[tuple[float, float, str
     for k in range(1, len(t) + 1):
         if k < len(t) and (codes[k] == codes[start] or (math.isnan(codes[k]) and math.isnan(codes[start]))):
             continue
-        code = codes[start]
-        if math.isfinite(code) and int(code) in names:
-            spans.append((float(t[start]), float(t[min(k, len(t) - 1)]), names[int(code)]))
+        mode = mode_name(float(codes[start]))
+        if mode:
+            spans.append((float(t[start]), float(t[min(k, len(t) - 1)]), mode))
         start = k
     return spans
 
@@ -88,7 +83,7 @@ def draw(controller: str, t: np.ndarray, series: Mapping[str, np.ndarray], title
     plt = _pyplot()
     t = np.asarray(t, dtype=float)
     series = {name: np.asarray(values, dtype=float) for name, values in series.items()}
-    units = _units(controller)
+    units = column_units(controller)
     joints = _joints(series)
     emg = [name for name in units if name.startswith("emg_") and _has(series, name)]
     index = [name for name in INDEX_COLUMNS if _has(series, name)]
@@ -165,13 +160,14 @@ def draw(controller: str, t: np.ndarray, series: Mapping[str, np.ndarray], title
 
     if "index" in axes:
         ax = axes["index"]
-        for span_start, span_end, mode in mode_spans(t, series.get(MODE.name, np.full(len(t), np.nan))):
+        spans = mode_spans(t, series.get(MODE.name, np.full(len(t), np.nan)))
+        for span_start, span_end, mode in spans:
             ax.axvspan(span_start, span_end, ymin=0.0, ymax=0.12, color=MODE_COLOURS[mode], lw=0)
         for name in index:
             ax.plot(t, series[name], color="k", lw=1.1, label=name)
         ax.set_ylim(-0.15, 1.05)
         ax.set_ylabel("index (0…1)")
-        seen = {mode for _, _, mode in mode_spans(t, series.get(MODE.name, np.full(len(t), np.nan)))}
+        seen = {mode for _, _, mode in spans}
         for mode in MODE_COLOURS:
             if mode in seen:  # a legend entry per mode the strip shows
                 ax.plot([], [], color=MODE_COLOURS[mode], lw=6, label=MODE_LABELS[mode])
@@ -194,10 +190,11 @@ def draw(controller: str, t: np.ndarray, series: Mapping[str, np.ndarray], title
 def check_target(path: str | Path) -> None:
     """ValueError unless matplotlib can write a figure to ``path`` (by its suffix): asked before a run, so
     that a long simulation does not end in a figure that cannot be written."""
-    plt = _pyplot()
+    _pyplot()
+    from matplotlib.backend_bases import FigureCanvasBase
+
     suffix = Path(path).suffix.lstrip(".").lower()
-    formats = plt.figure().canvas.get_supported_filetypes()
-    plt.close("all")
+    formats = FigureCanvasBase.get_supported_filetypes()
     if suffix not in formats:
         raise ValueError(f"cannot write a figure as {suffix or 'a file without a suffix'!r}; name it .png, .svg "
                          f"or .pdf (or one of {', '.join(sorted(formats))})")

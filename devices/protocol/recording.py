@@ -122,7 +122,7 @@ def read_csv(lines: Iterable[str], source: str = "recording") -> RecordingFile:
     names: list[str] | None = None
     units: dict[str, str] = {}
     rows: list[list[str]] = []
-    for number_, line in enumerate(lines, start=1):
+    for line_number, line in enumerate(lines, start=1):
         if line.lstrip().startswith("#"):  # comments are read whole: metadata values may hold commas
             text = line.lstrip()[1:].strip()
             if text.startswith("rehab recording, format "):
@@ -136,15 +136,15 @@ def read_csv(lines: Iterable[str], source: str = "recording") -> RecordingFile:
             continue
         row = next(csv.reader([line]))
         if names is None:
-            columns = read_header(row, source, number_)
+            columns = read_header(row, source, line_number)
             names = [name for name, _ in columns]
             units = {name: (unit or "").strip() for name, unit in columns}
             if names[0] != TIME.name:
-                raise RecordingError(f"{source}: line {number_}: the header must start with "
+                raise RecordingError(f"{source}: line {line_number}: the header must start with "
                                      f"'{TIME.name} [{TIME.unit}]', found {row[0]!r}")
             continue
         if len(row) != len(names):
-            raise RecordingError(f"{source}: line {number_}: {len(row)} fields, the header has {len(names)}")
+            raise RecordingError(f"{source}: line {line_number}: {len(row)} fields, the header has {len(names)}")
         rows.append(row)
     if names is None:
         raise RecordingError(f"{source}: no header line; is this a recording (docs/recording-format.md)?")
@@ -154,7 +154,7 @@ def read_csv(lines: Iterable[str], source: str = "recording") -> RecordingFile:
                              f"{', '.join(COLUMNS_BY_CONTROLLER)}")
     columns = list(zip(*rows)) if rows else [() for _ in names]
 
-    def number(text: str, name: str, k: int) -> float:
+    def value(text: str, name: str, k: int) -> float:
         if not text:
             return math.nan
         if name == MODE.name:
@@ -166,7 +166,7 @@ def read_csv(lines: Iterable[str], source: str = "recording") -> RecordingFile:
         except ValueError:
             raise RecordingError(f"{source}: data row {k + 1}: column {name!r} is not a number: {text!r}") from None
 
-    data = {name: np.array([number(text.strip(), name, k) for k, text in enumerate(values)], dtype=float)
+    data = {name: np.array([value(text.strip(), name, k) for k, text in enumerate(values)], dtype=float)
             for name, values in zip(names, columns)}
     t = data.pop(TIME.name)
     units.pop(TIME.name)
