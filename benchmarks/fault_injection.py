@@ -280,10 +280,11 @@ def backend_outage(stack: Stack, probe: BusProbe, seconds: float = OUTAGE_S,
                 entry["paused_after_loss_s"] = round(paused[0] - lost[0], 3) if paused and lost else None
                 if status["status"] == "paused":
                     entry["resumed"] = client.post(f"/api/v1/sessions/{session_id}/resume").status_code == 200
-            watchdog = [e["message"] for e in client.get(f"/api/v1/sessions/{session_id}/events").json()
-                        if e["kind"] == "watchdog"]
+            # as the runtime published it (the probe's own subscription): the backend learns of an end during its
+            # absence only from the spool, later
+            watchdog = probe.first_event(session_id, 0.0, {"watchdog"})
             if watchdog:  # the bus lost the commands for 40 ms and the device stopped itself: not the outage's doing
-                entry["watchdog_stop"] = watchdog[0]
+                entry["watchdog_stop"] = watchdog[1].message
                 result[device_id] = entry
                 continue
             stop = client.post(f"/api/v1/sessions/{session_id}/stop")
